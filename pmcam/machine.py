@@ -1,0 +1,320 @@
+"""The machine model: geometry, actuator limits, thresholds, tool and workpiece frames.
+
+A machine file is TOML (spec/interfaces.md, "Machine files"). A user's file may set any
+subset of keys and inherits the rest from the bundled ``seed`` machine. Every length is
+in the machine's ``length_unit``; velocities are per second, accelerations per second
+squared, jerks per second cubed; angles in files are degrees and in this module's
+attributes radians unless the name ends in ``_deg``. Feeds are length units per minute.
+
+Frames: ``base`` (O-xyz of the spec), ``platform`` (O'-x'y'z'), ``tool`` (TCP, +z the
+tool axis, fixed in the platform frame) and ``workpiece`` (fixed in the base frame).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MachineFileError
+from .frames import invert_transforms, poses_to_transforms
+
+#: Length units accepted in machine files and by ``--units``, in metres.
+LENGTH_UNITS_M = {"mm": 1e-3, "cm": 1e-2, "dm": 1e-1, "m": 1.0, "in": 0.0254}
+
+N_ACTUATORS = 7
+ACTUATOR_NAMES = tuple(f"L{i}" for i in range(1, N_ACTUATORS + 1))
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Dimension set (R, r, a, b, c) of spec/kinematics.md, machine length unit."""
+    R: float
+    r: float
+    a: float
+    b: float
+    c: float
+
+    @property
+    def base_points(self) -> np.ndarray:
+        """A_1..A_5 in the base frame, (5, 3)."""
+        beta = 2.0 * np.pi * np.arange(5) / 5.0
+        return np.stack([self.R * np.cos(beta), self.R * np.sin(beta), np.zeros(5)], axis=1)
+
+    @property
+    def platform_points(self) -> np.ndarray:
+        """p_1..p_6 = O'N_i in the platform frame, (6, 3); N6 lies a distance b below O'."""
+        beta = 2.0 * np.pi * np.arange(5) / 5.0
+        ring = np.stack([self.r * np.cos(beta), self.r * np.sin(beta), np.zeros(5)], axis=1)
+        return np.vstack([ring, [0.0, 0.0, -self.b]])
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Limits of L1..L7, each a (7,) array: strokes in length units, rates per second."""
+    stroke_min: np.ndarray
+    stroke_max: np.ndarray
+    velocity_max: np.ndarray
+    acceleration_max: np.ndarray
+    jerk_max: np.ndarray
+
+
+@dataclass(frozen=True)
+class Singularity:
+    """Paper Table 1 thresholds."""
+    det_jtheta5_min: float
+    sigma_min_jtheta_min: float
+    sigma_min_ja_min: float
+    kappa_v_min: float
+    kappa_w_min: float
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A whole machine; build it with :func:`load_machine` or :meth:`Machine.from_toml`."""
+    name: str
+    length_unit: str
+    geometry: Geometry
+    actuators: Actuators
+    passive_max_angle: float          # rad, link to mounting axis
+    singularity: Singularity
+    tilt_max: float                   # rad
+    torsion_max: float                # rad
+    tool_in_platform: np.ndarray      # (4, 4)
+    feed_default: float               # length units per minute
+    workpiece_in_base: np.ndarray     # (4, 4)
+    rest_pose: np.ndarray             # (6,) platform pose, length unit and rad
+    rest_alpha: float                 # rad
+    source: str = "seed"
+    settings: dict = field(default_factory=dict, repr=False)   # the merged TOML tree
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike, *, check_rest: bool = True) -> "Machine":
+        """Load a machine file, inheriting every key it leaves out from ``seed``."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise MachineFileError(path, "", f"cannot read machine file: {exc.strerror}") from None
+        return cls.from_toml_text(text, source=str(path), check_rest=check_rest)
+
+    @classmethod
+    def from_toml_text(cls, text: str, *, source: str = "<string>",
+                       check_rest: bool = True) -> "Machine":
+        try:
+            tree = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+        merged = _merge(_seed_tree(), tree, source, prefix="")
+        machine = _build(merged, source)
+        if check_rest:
+            from .constraints import check_rest_configuration
+            check_rest_configuration(machine)
+        return machine
+
+    def with_work_offset(self, origin) -> "Machine":
+        """A copy whose workpiece frame origin is ``origin`` (3,), base frame, length unit."""
+        origin = np.asarray(origin, dtype=float).reshape(3)
+        workpiece = self.workpiece_in_base.copy()
+        workpiece[:3, 3] = origin
+        settings = _deep_copy(self.settings)
+        settings["workpiece"]["origin"] = [float(v) for v in origin]
+        return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
+
+    # --- frames -----------------------------------------------------------------
+    def tool_poses_to_platform(self, tool_in_workpiece: np.ndarray) -> np.ndarray:
+        """Platform-in-base transforms (n, 4, 4) of tool (TCP) frames in the workpiece.
+
+        ``T_platform_in_base = T_workpiece_in_base T_tool_in_workpiece T_tool_in_platform^-1``
+        """
+        return self.workpiece_in_base @ tool_in_workpiece @ invert_transforms(self.tool_in_platform)
+
+    def platform_to_tool_poses(self, platform_in_base: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`tool_poses_to_platform`: tool-in-workpiece transforms (n, 4, 4)."""
+        return invert_transforms(self.workpiece_in_base) @ platform_in_base @ self.tool_in_platform
+
+    def to_toml(self) -> str:
+        """The machine as used, as a complete TOML file (for log attachments)."""
+        return _dump_toml(self.settings)
+
+
+BUNDLED = ("seed", "seed-dm")
+
+
+def load_machine(name_or_path: str | os.PathLike | None = None, *,
+                 check_rest: bool = True) -> Machine:
+    """A bundled machine by name (``seed``, ``seed-dm``) or a machine file by path."""
+    if name_or_path is None:
+        name_or_path = "seed"
+    name = str(name_or_path)
+    if name in BUNDLED:
+        text = resources.files("pmcam").joinpath("machines", f"{name}.toml").read_text("utf-8")
+        return Machine.from_toml_text(text, source=name, check_rest=check_rest)
+    path = Path(name)
+    if not path.exists():
+        raise MachineFileError(path, "", "no such machine file (bundled machines: "
+                               + ", ".join(BUNDLED) + ")")
+    return Machine.from_toml(path, check_rest=check_rest)
+
+
+# --- parsing --------------------------------------------------------------------
+
+def _seed_tree() -> dict:
+    text = resources.files("pmcam").joinpath("machines", "seed.toml").read_text("utf-8")
+    return tomllib.loads(text)
+
+
+def _deep_copy(tree):
+    if isinstance(tree, dict):
+        return {k: _deep_copy(v) for k, v in tree.items()}
+    if isinstance(tree, list):
+        return [_deep_copy(v) for v in tree]
+    return tree
+
+
+def _merge(defaults: dict, override: dict, source: str, prefix: str) -> dict:
+    """Overlay ``override`` on ``defaults``; a key unknown to ``defaults`` is an error."""
+    merged = _deep_copy(defaults)
+    for key, value in override.items():
+        full = f"{prefix}{key}"
+        if key not in defaults:
+            known = ", ".join(sorted(defaults))
+            raise MachineFileError(source, full, f"unknown key (known here: {known})")
+        if isinstance(defaults[key], dict):
+            if not isinstance(value, dict):
+                raise MachineFileError(source, full, "expected a table")
+            merged[key] = _merge(defaults[key], value, source, prefix=f"{full}.")
+        else:
+            if isinstance(value, dict):
+                raise MachineFileError(source, full, "expected a value, got a table")
+            merged[key] = value
+    return merged
+
+
+def _number(tree: dict, key: str, source: str, *, positive=False, nonnegative=False) -> float:
+    section, _, name = key.rpartition(".")
+    value = tree[section][name] if section else tree[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MachineFileError(source, key, f"expected a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise MachineFileError(source, key, f"must be finite, got {value}")
+    if positive and value <= 0:
+        raise MachineFileError(source, key, f"must be positive, got {value:g}")
+    if nonnegative and value < 0:
+        raise MachineFileError(source, key, f"must not be negative, got {value:g}")
+    return value
+
+
+def _vector(tree: dict, key: str, source: str, size: int, *, positive=False) -> np.ndarray:
+    section, _, name = key.rpartition(".")
+    value = tree[section][name]
+    if not isinstance(value, list) or len(value) != size:
+        raise MachineFileError(source, key, f"expected a list of {size} numbers, got {value!r}")
+    out = np.empty(size)
+    for i, item in enumerate(value):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+            raise MachineFileError(source, f"{key}[{i}]", f"expected a finite number, got {item!r}")
+        if positive and item <= 0:
+            raise MachineFileError(source, f"{key}[{i}]", f"must be positive, got {item:g}")
+        out[i] = float(item)
+    out.setflags(write=False)
+    return out
+
+
+def _angle(tree, key, source, *, low=0.0, high=180.0) -> float:
+    value = _number(tree, key, source)
+    if not low < value <= high:
+        raise MachineFileError(source, key, f"must be in ({low:g}, {high:g}] deg, got {value:g}")
+    return math.radians(value)
+
+
+def _build(tree: dict, source: str) -> Machine:
+    name = tree["name"]
+    if not isinstance(name, str) or not name:
+        raise MachineFileError(source, "name", f"expected a non-empty string, got {name!r}")
+    unit = tree["length_unit"]
+    if unit not in LENGTH_UNITS_M:
+        raise MachineFileError(source, "length_unit",
+                               f"expected one of {', '.join(LENGTH_UNITS_M)}, got {unit!r}")
+    geometry = Geometry(**{k: _number(tree, f"geometry.{k}", source, positive=True)
+                           for k in ("R", "r", "a", "b", "c")})
+    if geometry.a <= geometry.R - geometry.r:
+        raise MachineFileError(
+            source, "geometry.a",
+            f"link too short to reach: a = {geometry.a:g} must exceed R - r = "
+            f"{geometry.R - geometry.r:g} for the PUS limbs to reach the platform")
+    if geometry.c <= geometry.b:
+        raise MachineFileError(source, "geometry.c",
+                               f"link too short to reach: c = {geometry.c:g} must exceed b = "
+                               f"{geometry.b:g} to hold the platform above the base")
+
+    limits = {k: _vector(tree, f"actuators.{k}", source, N_ACTUATORS,
+                         positive=k not in ("stroke_min", "stroke_max"))
+              for k in ("stroke_min", "stroke_max", "velocity_max", "acceleration_max", "jerk_max")}
+    for i in range(N_ACTUATORS):
+        if limits["stroke_min"][i] >= limits["stroke_max"][i]:
+            raise MachineFileError(
+                source, f"actuators.stroke_min[{i}]",
+                f"min above max for {ACTUATOR_NAMES[i]}: {limits['stroke_min'][i]:g} >= "
+                f"{limits['stroke_max'][i]:g} (actuators.stroke_max[{i}])")
+    for i in (2, 4):   # SPU struts: lengths
+        if limits["stroke_min"][i] < 0:
+            raise MachineFileError(source, f"actuators.stroke_min[{i}]",
+                                   f"a strut length cannot be negative, got {limits['stroke_min'][i]:g}")
+
+    singularity = Singularity(**{
+        k: _number(tree, f"singularity.{k}", source, nonnegative=True)
+        for k in ("det_jtheta5_min", "sigma_min_jtheta_min", "sigma_min_ja_min",
+                  "kappa_v_min", "kappa_w_min")})
+    for k in ("kappa_v_min", "kappa_w_min"):
+        if getattr(singularity, k) > 1:
+            raise MachineFileError(source, f"singularity.{k}",
+                                   f"an inverse condition number is at most 1, got {getattr(singularity, k):g}")
+
+    tool = poses_to_transforms(np.concatenate([
+        _vector(tree, "tool.tcp_offset", source, 3),
+        np.radians(_vector(tree, "tool.zyz_deg", source, 3))]))
+    workpiece = poses_to_transforms(np.concatenate([
+        _vector(tree, "workpiece.origin", source, 3),
+        np.radians(_vector(tree, "workpiece.zyz_deg", source, 3))]))
+    rest = _vector(tree, "rest.pose", source, 6).copy()
+    rest[3:] = np.radians(rest[3:])
+    rest.setflags(write=False)
+
+    return Machine(
+        name=name, length_unit=unit, geometry=geometry, actuators=Actuators(**limits),
+        passive_max_angle=_angle(tree, "passive_joints.max_angle_deg", source),
+        singularity=singularity,
+        tilt_max=_angle(tree, "orientation.tilt_max_deg", source),
+        torsion_max=_angle(tree, "orientation.torsion_max_deg", source),
+        tool_in_platform=tool,
+        feed_default=_number(tree, "tool.feed_default", source, positive=True),
+        workpiece_in_base=workpiece, rest_pose=rest,
+        rest_alpha=math.radians(_number(tree, "rest.alpha_deg", source)),
+        source=source, settings=tree)
+
+
+def _dump_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_dump_value(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def _dump_toml(tree: dict) -> str:
+    lines = [f"{k} = {_dump_value(v)}" for k, v in tree.items() if not isinstance(v, dict)]
+    for key, table in tree.items():
+        if isinstance(table, dict):
+            lines.append(f"\n[{key}]")
+            lines.extend(f"{k} = {_dump_value(v)}" for k, v in table.items())
+    return "\n".join(lines) + "\n"
