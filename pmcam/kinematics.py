@@ -194,7 +194,8 @@ def forward_jacobian(solution: InverseSolution) -> np.ndarray:
     ja, jtheta = jacobians(solution)
     out = np.full(jtheta.shape, np.nan)
     flat_a, flat_t = ja.reshape(-1, 6, 6), jtheta.reshape(-1, 6, 7)
-    ok = np.abs(np.linalg.det(flat_a)) > 0
+    ok = np.isfinite(flat_a).all(axis=(1, 2)) & np.isfinite(flat_t).all(axis=(1, 2))
+    ok[ok] = np.abs(np.linalg.det(flat_a[ok])) > 0
     if ok.any():
         out.reshape(-1, 6, 7)[ok] = np.linalg.solve(flat_a[ok], flat_t[ok])
     return out

@@ -1,0 +1,26 @@
+"""Shared fixtures: the seed machine and seeded random poses in its working region."""
+
+import numpy as np
+import pytest
+
+from pmcam.machine import load_machine
+
+
+@pytest.fixture(scope="session")
+def seed():
+    return load_machine("seed")
+
+
+def random_poses(n, seed=0, tilt=(0.0, np.pi / 3), torsion=(-np.pi / 3, np.pi / 3),
+                 xy=0.4, z=(1.9, 2.3)):
+    """n poses (n, 6) with tilt and torsion in the given ranges (rad), uniformly."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-np.pi, np.pi, n)
+    tau = rng.uniform(*torsion, n)
+    return np.column_stack([rng.uniform(-xy, xy, n), rng.uniform(-xy, xy, n),
+                            rng.uniform(*z, n), phi, rng.uniform(*tilt, n), tau - phi])
+
+
+@pytest.fixture(scope="session")
+def poses():
+    return random_poses(400, seed=11)
