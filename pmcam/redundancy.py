@@ -1,0 +1,755 @@
+"""Choosing the centre-limb angle alpha (and, for five-axis input, the tool torsion tau)
+along a whole toolpath.
+
+Objective (per cutting segment; a rapid row starts a new segment, since a positioning
+move may change alpha and tau freely):
+
+    maximise  integral(dex) ds  -  lambda * integral((d alpha/ds)^2 + mu (d tau/ds)^2) ds
+
+subject to every constraint of :mod:`pmcam.constraints` at every sample. ``dex`` is the
+chosen dexterity measure (default min(kappa_v, kappa_w)).
+
+Path parameter: ``ds^2 = |dp|^2 + (l dtheta)^2``, p the TCP (workpiece frame, machine
+length unit), dtheta the turn of the tool frame (rad) and ``l`` = the platform radius r,
+so pure reorientations have length too. ``lambda = smoothness * r^2`` (length^2), which
+keeps the trade-off the same on a machine of another size.
+
+Discretisation, chosen so that resampling the same path does not change the answer:
+knots uniform in s (spacing ``knot_spacing``, default r / 20), poses interpolated there
+(positions linearly, orientations along the geodesic); alpha on a grid of
+``alpha_step_deg`` over the full circle (it wraps), tau on a grid of ``torsion_step_deg``
+over the full circle, pruned to the tilt and torsion limits. The integrals become the
+trapezoid rule and ``sum (delta alpha)^2 / delta s``. A dexterity floor keeps the worst
+spot good: every knot keeps ``dex >= dexterity_floor * D``, D the best minimum that any
+continuous path through feasible states keeps along the segment (a max-min DP with the
+same transitions), which a plain integral would trade for a higher mean. Dynamic programming finds the global
+optimum over that grid exactly, with transitions of at most ``max_cells_per_knot`` cells of
+alpha and of tau between knots, and only through a contiguous run of feasible cells (a
+continuous choice must pass through feasible states; a jump between disconnected
+feasible sets would leave the workspace between knots), separably in alpha then tau;
+coordinate ascent on the knots then refines it continuously. The knot solution is interpolated to every sample and verified there; a
+sample that fails becomes a knot of its own and the segment is solved again.
+
+Angles are rad inside, degrees in reports. Shapes: n samples, K knots, p torsion values,
+m alpha values.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+from scipy.spatial.transform import Rotation
+
+from .constraints import evaluate_constraints
+from .dexterity import DEXTERITY_MEASURES
+from .frames import axis_to_tilt_azimuth, transforms_to_poses, wrap_angle, zyz_to_matrix
+from .kinematics import inverse_kinematics
+from .machine import Machine
+from .toolpath import Toolpath
+
+OBJECTIVES = DEXTERITY_MEASURES
+
+
+@dataclass(frozen=True)
+class ResolutionSettings:
+    """How the redundancy is resolved. Angles in degrees, lengths in the machine unit."""
+    objective: str = "min_kappa"
+    smoothness: float = 1.0          # lambda / r^2
+    torsion_weight: float = 1.0      # mu
+    alpha_step_deg: float = 5.0
+    torsion_step_deg: float = 5.0
+    knot_spacing: float | None = None   # default r / 20
+    max_knots: int = 20_000          # per segment; the spacing grows beyond that
+    dexterity_floor: float = 0.9     # of the best achievable minimum along each segment
+    max_cells_per_knot: int = 4      # grid cells alpha (and tau) may move between knots
+    refine_rounds: int = 4
+    repair_rounds: int = 3
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective {self.objective!r} (choose from {', '.join(OBJECTIVES)})")
+        if not 0 <= self.dexterity_floor <= 1:
+            raise ValueError(f"dexterity_floor must be in [0, 1], got {self.dexterity_floor}")
+        for name in ("smoothness", "torsion_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("alpha_step_deg", "torsion_step_deg"):
+            step = getattr(self, name)
+            if not 0 < step <= 90 or abs(360 / step - round(360 / step)) > 1e-9:
+                raise ValueError(f"{name} must divide 360 and be at most 90, got {step}")
+
+
+# --- poses along the path ------------------------------------------------------------
+
+class PathPoses:
+    """Platform poses of a toolpath for any tool torsion, at samples or interpolated knots.
+
+    ``rotations`` (n, 3, 3) are the tool frames in the workpiece frame: as given for
+    six-axis input, untwisted (torsion 0) for five-axis input, whose torsion is then a
+    free parameter tau (``pinned`` (n,) holds the file's torsion column, NaN where free).
+    """
+
+    def __init__(self, machine: Machine, toolpath: Toolpath):
+        self.machine = machine
+        self.five_axis = toolpath.five_axis
+        self.positions = toolpath.positions
+        if self.five_axis:
+            self.rotations = untwisted_frames(toolpath.axes)
+            self.pinned = (toolpath.torsion if toolpath.torsion is not None
+                           else np.full(len(toolpath), np.nan))
+        else:
+            self.rotations = toolpath.tool_rotations()
+            self.pinned = None
+
+    def arc_length(self) -> np.ndarray:
+        """(n,) cumulative path parameter s along the samples (it does not restart at rapids)."""
+        dp = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+        rel = np.einsum("nji,njk->nik", self.rotations[:-1], self.rotations[1:])
+        if self.five_axis:     # the turn of the tool axis: torsion is the planner's, not the path's
+            za, zb = self.rotations[:-1, :, 2], self.rotations[1:, :, 2]
+            turn = np.arctan2(np.linalg.norm(np.cross(za, zb), axis=1), np.einsum("ni,ni->n", za, zb))
+        else:
+            turn = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
+        ds = np.hypot(dp, self.machine.geometry.r * turn)
+        return np.concatenate([[0.0], np.cumsum(ds)])
+
+    def interpolate(self, s_samples: np.ndarray, s_query: np.ndarray, lo: int, hi: int):
+        """Tool positions (k, 3) and rotations (k, 3, 3) at path parameters ``s_query``
+        within samples lo..hi-1 (positions linearly, rotations along the geodesic)."""
+        s = s_samples[lo:hi]
+        idx = np.clip(np.searchsorted(s, s_query, side="right") - 1, 0, max(hi - lo - 2, 0))
+        if hi - lo == 1:
+            return self.positions[lo:hi].repeat(len(s_query), 0), self.rotations[lo:hi].repeat(len(s_query), 0)
+        span = s[idx + 1] - s[idx]
+        t = np.where(span > 0, (s_query - s[idx]) / np.where(span > 0, span, 1.0), 0.0)
+        t = np.clip(t, 0.0, 1.0)
+        a, b = lo + idx, lo + idx + 1
+        pos = self.positions[a] + t[:, None] * (self.positions[b] - self.positions[a])
+        if self.five_axis:
+            rot = _geodesic_axes_frames(self.rotations[a], self.rotations[b], t)
+        else:
+            ra, rb = Rotation.from_matrix(self.rotations[a]), Rotation.from_matrix(self.rotations[b])
+            rot = (ra * Rotation.from_rotvec((ra.inv() * rb).as_rotvec() * t[:, None])).as_matrix()
+        return pos, rot
+
+    def platform_poses(self, positions, rotations, tau) -> np.ndarray:
+        """Platform poses (k, 6) for tool positions (k, 3), zero-torsion tool rotations
+        (k, 3, 3) and tool torsion tau ((k,) rad; five-axis only)."""
+        tool = np.zeros((len(positions), 4, 4))
+        if self.five_axis:
+            c, s = np.cos(tau), np.sin(tau)
+            rz = np.zeros((len(positions), 3, 3))
+            rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
+            tool[:, :3, :3] = rotations @ rz
+        else:
+            tool[:, :3, :3] = rotations
+        tool[:, :3, 3] = positions
+        tool[:, 3, 3] = 1.0
+        return transforms_to_poses(self.machine.tool_poses_to_platform(tool))
+
+
+def _geodesic_axes_frames(ra, rb, t):
+    """Untwisted tool frames whose axes follow the great circle from ra[:, :, 2] to rb[:, :, 2]."""
+    za, zb = ra[:, :, 2], rb[:, :, 2]
+    cos_w = np.clip(np.einsum("ni,ni->n", za, zb), -1.0, 1.0)
+    omega = np.arccos(cos_w)
+    sin_w = np.sin(omega)
+    small = sin_w < 1e-12
+    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / np.where(small, 1.0, sin_w))
+    wb = np.where(small, t, np.sin(t * omega) / np.where(small, 1.0, sin_w))
+    axis = wa[:, None] * za + wb[:, None] * zb
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    return untwisted_frames(axis)
+
+
+def untwisted_frames(axes):
+    """Tool frames Rz(phi) Ry(theta) Rz(-phi) (torsion 0) of unit axes (k, 3)."""
+    theta, phi = axis_to_tilt_azimuth(axes)
+    return zyz_to_matrix(phi, theta, -phi)
+
+
+# --- scores on the grid ----------------------------------------------------------------
+
+def evaluate_states(machine: Machine, poses: np.ndarray, alphas, objective: str,
+                    chunk: int = 4096):
+    """Dexterity and worst normalised margin of poses (N, 6) at alphas ((m,) or (N, m)).
+    Returns ``dex`` and ``worst``, each (N, m)."""
+    n = poses.shape[0]
+    alphas = np.asarray(alphas, dtype=float)
+    m = alphas.shape[-1]
+    dex = np.empty((n, m))
+    worst = np.empty((n, m))
+    step = max(1, chunk * 72 // max(m, 1))
+    for a in range(0, n, step):
+        b = min(a + step, n)
+        grid = alphas if alphas.ndim == 1 else alphas[a:b]
+        result = evaluate_constraints(machine, poses[a:b], grid)
+        dex[a:b] = result.dexterity.measure(objective)
+        worst[a:b] = result.worst
+    return dex, worst
+
+
+@dataclass
+class StateGrid:
+    """Scores of K knots on the (p torsion, m alpha) grid.
+
+    score : (K, p, m) dexterity where every constraint holds, -inf elsewhere.
+    worst : (K, p, m) worst normalised margin. dex : (K, p, m) dexterity regardless.
+    """
+    alphas: np.ndarray
+    taus: np.ndarray
+    score: np.ndarray
+    worst: np.ndarray
+    dex: np.ndarray
+
+
+class Resolver:
+    """Resolves the redundancy along one toolpath (see the module docstring)."""
+
+    def __init__(self, machine: Machine, toolpath: Toolpath, settings: ResolutionSettings):
+        self.machine = machine
+        self.toolpath = toolpath
+        self.settings = settings
+        self.path = PathPoses(machine, toolpath)
+        self.s = self.path.arc_length()
+        self.alphas = np.radians(np.arange(-180.0, 180.0, settings.alpha_step_deg))
+        if toolpath.five_axis:
+            self.taus = np.radians(np.arange(-180.0, 180.0, settings.torsion_step_deg))
+        else:
+            self.taus = np.zeros(1)
+        r = machine.geometry.r
+        self.lam = settings.smoothness * r * r
+        self.spacing = settings.knot_spacing or r / 20.0
+
+    # segments: a rapid row starts a new one
+    def segments(self) -> list[tuple[int, int]]:
+        starts = np.flatnonzero(self.toolpath.rapid)
+        bounds = sorted(set([0, *starts.tolist(), len(self.toolpath)]))
+        return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    def knots(self, lo: int, hi: int, extra=()) -> np.ndarray:
+        s0, s1 = self.s[lo], self.s[hi - 1]
+        length = s1 - s0
+        if length <= 0:
+            return np.array([s0])
+        count = min(self.settings.max_knots, int(math.ceil(length / self.spacing))) + 1
+        knots = np.linspace(s0, s1, count)
+        if len(extra):
+            knots = np.unique(np.concatenate([knots, extra]))
+        return knots
+
+    def grid(self, positions, rotations, pinned=None) -> StateGrid:
+        """Evaluate knots (K) on the state grid."""
+        k = len(positions)
+        p, m = len(self.taus), len(self.alphas)
+        score = np.full((k, p, m), -np.inf)
+        worst = np.full((k, p, m), -np.inf)
+        dex = np.zeros((k, p, m))
+        poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
+                          for t in self.taus], axis=1)                       # (K, p, 6)
+        if pinned is not None:
+            fixed = ~np.isnan(pinned)
+            if fixed.any():
+                poses[fixed] = self.path.platform_poses(positions[fixed], rotations[fixed],
+                                                        pinned[fixed])[:, None, :]
+        tilt_ok = poses[..., 4] <= self.machine.tilt_max + 1e-12
+        tors_ok = np.abs(wrap_angle(poses[..., 3] + poses[..., 5])) <= self.machine.torsion_max + 1e-12
+        keep = tilt_ok & tors_ok
+        if not keep.any():
+            keep[:, len(self.taus) // 2] = True      # evaluate something, so reports have values
+        kk, jj = np.nonzero(keep)
+        d, w = evaluate_states(self.machine, poses[kk, jj], self.alphas, self.settings.objective)
+        dex[kk, jj] = d
+        worst[kk, jj] = w
+        score[kk, jj] = np.where(w >= 0, d, -np.inf)
+        return StateGrid(self.alphas, self.taus, score, worst, dex)
+
+    def floor(self, score) -> float:
+        """The dexterity floor of a run of knots that all have a feasible state: a share
+        of the best minimum a continuous path through feasible states can keep."""
+        if self.settings.dexterity_floor == 0 or len(score) == 0:
+            return 0.0
+        w = np.full(max(len(score) - 1, 0), self.settings.max_cells_per_knot, dtype=np.int64)
+        best = _bottleneck(score, np.isfinite(score), w, w)
+        return self.settings.dexterity_floor * float(best) if np.isfinite(best) else 0.0
+
+    def solve_knots(self, s_knots, grid: StateGrid):
+        """Global optimum over the grid by DP, then continuous refinement.
+        Returns alpha (K,), tau (K,) (rad, alpha unwrapped along the path)."""
+        ds = np.diff(s_knots)
+        weights = _trapezoid_weights(ds)
+        a = self.lam / np.maximum(ds, 1e-300)
+        b = a * self.settings.torsion_weight
+        da = 2 * np.pi / len(self.alphas)
+        dt = 2 * np.pi / len(self.taus) if len(self.taus) > 1 else 1.0
+        score = grid.score
+        floor = self.floor(score)
+        if floor > 0:
+            score = np.where(score >= floor, score, -np.inf)
+        wa = np.full(len(ds), self.settings.max_cells_per_knot, dtype=np.int64)
+        passable = np.isfinite(grid.score)
+        ia, it, found = _dp(score, passable, weights, a * da * da, b * dt * dt, wa, wa)
+        if not found and floor > 0:      # the floor disconnects the path: drop it here
+            ia, it, found = _dp(grid.score, passable, weights, a * da * da, b * dt * dt, wa, wa)
+            floor = 0.0
+        self.last_found = found
+        alpha = np.unwrap(self.alphas[ia])
+        tau = np.unwrap(self.taus[it]) if len(self.taus) > 1 else np.zeros(len(ia))
+        return alpha, tau, weights, floor
+
+    def refine(self, positions, rotations, pinned, alpha, tau, weights, ds, floor=0.0):
+        """Coordinate ascent on the knot values, alternating even and odd knots, with a step
+        halving from one grid cell; only feasible candidates are taken."""
+        k = len(alpha)
+        if k == 0:
+            return alpha, tau
+        a = self.lam / np.maximum(ds, 1e-300)
+        b = a * self.settings.torsion_weight
+        da = np.radians(self.settings.alpha_step_deg)
+        dt = np.radians(self.settings.torsion_step_deg)
+        offsets = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+        five = len(self.taus) > 1
+        for r in range(self.settings.refine_rounds):
+            scale = 0.5 ** r
+            for parity in (0, 1):
+                idx = np.arange(parity, k, 2)
+                if five:
+                    oa, ot = np.meshgrid(offsets * da * scale, offsets * dt * scale, indexing="ij")
+                    oa, ot = oa.ravel(), ot.ravel()
+                else:
+                    oa, ot = offsets * da * scale, np.zeros(len(offsets))
+                cand_a = alpha[idx, None] + oa[None, :]
+                cand_t = tau[idx, None] + ot[None, :]
+                if pinned is not None:
+                    fixed = ~np.isnan(pinned[idx])
+                    cand_t[fixed] = pinned[idx][fixed, None]
+                c = cand_a.shape[1]
+                poses = self.path.platform_poses(
+                    np.repeat(positions[idx], c, 0), np.repeat(rotations[idx], c, 0), cand_t.ravel())
+                d, w = evaluate_states(self.machine, poses, cand_a.reshape(-1, 1), self.settings.objective)
+                d, w = d.reshape(len(idx), c), w.reshape(len(idx), c)
+                obj = weights[idx, None] * d
+                for side in (-1, 1):
+                    nb = idx + side
+                    ok = (nb >= 0) & (nb < k)
+                    coef_a = np.zeros(len(idx))
+                    coef_b = np.zeros(len(idx))
+                    step_index = np.where(side < 0, nb, idx)[ok]
+                    coef_a[ok] = a[step_index]
+                    coef_b[ok] = b[step_index]
+                    na = np.where(ok, alpha[np.clip(nb, 0, k - 1)], 0.0)
+                    nt = np.where(ok, tau[np.clip(nb, 0, k - 1)], 0.0)
+                    obj -= coef_a[:, None] * (cand_a - na[:, None]) ** 2
+                    if five:
+                        obj -= coef_b[:, None] * (cand_t - nt[:, None]) ** 2
+                obj = np.where((w >= 0) & (d >= floor), obj, -np.inf)
+                best = np.argmax(obj, axis=1)
+                take = np.isfinite(obj[np.arange(len(idx)), best])
+                alpha[idx[take]] = cand_a[take, best[take]]
+                tau[idx[take]] = cand_t[take, best[take]]
+        return alpha, tau
+
+
+def _trapezoid_weights(ds):
+    if len(ds) == 0:
+        return np.ones(1)
+    w = np.zeros(len(ds) + 1)
+    w[:-1] += ds / 2
+    w[1:] += ds / 2
+    return w
+
+
+# --- dynamic programming (numba: the loops are sequential along the path) --------------
+
+@njit(cache=True)
+def _window_max_circular(f, through, c, width, out, arg):
+    """out[x] = max of f[y] - c d(x, y)^2 over cells y reached from x through a contiguous
+    run of ``through`` cells (feasible at one knot or the next), at most ``width`` cells
+    away, on a circle of len(f) cells; arg[x] the maximising cell (-1 where none)."""
+    m = f.size
+    w = min(width, (m - 1) // 2)
+    for x in range(m):
+        best = -np.inf
+        bi = -1
+        for direction in (1, -1):
+            for d in range(0, w + 1):
+                y = (x + direction * d) % m
+                if not through[y]:
+                    break
+                if f[y] == -np.inf:
+                    continue
+                v = f[y] - c * d * d
+                if v > best:
+                    best = v
+                    bi = y
+        out[x] = best
+        arg[x] = bi
+
+
+@njit(cache=True)
+def _bottleneck(score, passable, wa, wt):
+    """The best achievable minimum of score along a path obeying the transitions of
+    :func:`_dp` (max over paths of min over knots): the floor's reference."""
+    kn, p, m = score.shape
+    value = score[0].copy()
+    nxt = np.empty((p, m))
+    for k in range(1, kn):
+        for j in range(p):
+            for i in range(m):
+                if score[k, j, i] == -np.inf:
+                    nxt[j, i] = -np.inf
+                    continue
+                best = -np.inf
+                for dj in range(-min(wt[k - 1], (p - 1) // 2), min(wt[k - 1], (p - 1) // 2) + 1):
+                    jj = (j + dj) % p
+                    if not (passable[k - 1, jj, i] or passable[k, jj, i]):
+                        continue
+                    for direction in (1, -1):
+                        for d in range(0, min(wa[k - 1], (m - 1) // 2) + 1):
+                            ii = (i + direction * d) % m
+                            if not (passable[k - 1, jj, ii] or passable[k, jj, ii]):
+                                break
+                            if value[jj, ii] > best:
+                                best = value[jj, ii]
+                nxt[j, i] = min(best, score[k, j, i])
+        value[:, :] = nxt
+    return value.max()
+
+
+@njit(cache=True)
+def _dp(score, passable, weights, ca, cb, wa, wt):
+    """Maximise sum_k w_k score[k, j_k, i_k] - ca[k] d(i_k, i_k+1)^2 - cb[k] d(j_k, j_k+1)^2
+    over (torsion j, alpha i) grids, both circular, with |d(i)| <= wa[k], |d(j)| <= wt[k]
+    cells per step, moving only through ``passable`` cells (feasible at one of the two
+    knots). score (K, p, m) with -inf where a knot may not sit. Returns the alpha and
+    torsion index of every knot, and whether a path exists."""
+    kn, p, m = score.shape
+    arg_a = np.empty((kn, p, m), dtype=np.int32)
+    arg_t = np.empty((kn, p, m), dtype=np.int32)
+    value = np.empty((p, m))
+    for j in range(p):
+        for i in range(m):
+            value[j, i] = weights[0] * score[0, j, i] if score[0, j, i] > -np.inf else -np.inf
+    mid = np.empty((p, m))
+    col_in = np.empty(p)
+    col_out = np.empty(p)
+    col_arg = np.empty(p, dtype=np.int64)
+    row_out = np.empty(m)
+    row_arg = np.empty(m, dtype=np.int64)
+    row_through = np.empty(m, dtype=np.bool_)
+    col_through = np.empty(p, dtype=np.bool_)
+    for k in range(1, kn):
+        for j in range(p):
+            for i in range(m):
+                row_through[i] = passable[k - 1, j, i] or passable[k, j, i]
+            _window_max_circular(value[j], row_through, ca[k - 1], wa[k - 1], row_out, row_arg)
+            for i in range(m):
+                mid[j, i] = row_out[i]
+                arg_a[k, j, i] = row_arg[i]
+        for i in range(m):
+            if p > 1:
+                for j in range(p):
+                    col_in[j] = mid[j, i]
+                    col_through[j] = passable[k - 1, j, i] or passable[k, j, i]
+                _window_max_circular(col_in, col_through, cb[k - 1], wt[k - 1], col_out, col_arg)
+            else:
+                col_out[0] = mid[0, i]
+                col_arg[0] = 0
+            for j in range(p):
+                arg_t[k, j, i] = col_arg[j]
+                sc = score[k, j, i]
+                if sc > -np.inf and col_out[j] > -np.inf:
+                    value[j, i] = col_out[j] + weights[k] * sc
+                else:
+                    value[j, i] = -np.inf
+    best = -np.inf
+    bj, bi = 0, 0
+    for j in range(p):
+        for i in range(m):
+            if value[j, i] > best:
+                best = value[j, i]
+                bj, bi = j, i
+    ia = np.zeros(kn, dtype=np.int64)
+    it = np.zeros(kn, dtype=np.int64)
+    if best == -np.inf:
+        return ia, it, False
+    ia[kn - 1], it[kn - 1] = bi, bj
+    for k in range(kn - 1, 0, -1):
+        jt = arg_t[k, bj, bi]
+        ii = arg_a[k, jt, bi]
+        bj, bi = jt, ii
+        ia[k - 1], it[k - 1] = bi, bj
+    return ia, it, True
+
+
+# --- whole-path resolution -------------------------------------------------------------
+
+@dataclass
+class RowReport:
+    """The best choice for one toolpath row: feasible where some state satisfies all."""
+    row: int            # 0-based sample index
+    feasible: bool
+    alpha: float        # rad
+    tau: float          # rad, tool torsion (0 for six-axis input)
+    kappa_v: float
+    kappa_w: float
+    violations: list
+
+
+@dataclass
+class SegmentKnots:
+    """Knots of one cutting segment (samples lo..hi-1) with the grid summary for maps."""
+    lo: int
+    hi: int
+    s: np.ndarray            # (K,)
+    alpha: np.ndarray        # (K,) chosen, rad (unwrapped)
+    tau: np.ndarray          # (K,) chosen, rad
+    best_over_tau: np.ndarray   # (K, m) best feasible dexterity at each alpha, NaN infeasible
+    grid: StateGrid
+    positions: np.ndarray
+    rotations: np.ndarray
+    pinned: np.ndarray | None
+
+
+@dataclass
+class Resolution:
+    """The chosen alpha and tau at every sample, with what it achieved.
+
+    Per sample (n,): s, alpha, tau (rad), poses (n, 6) platform poses, actuators (n, 7),
+    kappa_v, kappa_w, sigma_min_ja, dex (the objective's measure), worst margin, feasible.
+    """
+    settings: ResolutionSettings
+    alphas_grid: np.ndarray
+    s: np.ndarray
+    alpha: np.ndarray
+    tau: np.ndarray
+    poses: np.ndarray
+    actuators: np.ndarray
+    kappa_v: np.ndarray
+    kappa_w: np.ndarray
+    sigma_min_ja: np.ndarray
+    dex: np.ndarray
+    worst: np.ndarray
+    segments: list
+    infeasible: list                   # RowReport for rows no choice (or no smooth choice) fixes
+    singular_crossings: list           # (first row, last row) where dexterity is 0 for every choice
+    comparison: dict = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.worst >= 0
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.feasible.all())
+
+
+def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
+            *, compare: bool = True) -> Resolution:
+    """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring)."""
+    settings = settings or ResolutionSettings()
+    res = Resolver(machine, toolpath, settings)
+    n = len(toolpath)
+    alpha = np.zeros(n)
+    tau = np.zeros(n)
+    segments = []
+    for lo, hi in res.segments():
+        extra = np.zeros(0)
+        for round_ in range(settings.repair_rounds + 1):
+            seg = _solve_segment(res, lo, hi, extra)
+            a_s, t_s = _to_samples(res, seg)
+            worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
+            failing = np.flatnonzero(worst < 0)
+            if failing.size == 0 or round_ == settings.repair_rounds:
+                break
+            extra = np.unique(np.concatenate([extra, res.s[lo + failing]]))
+        alpha[lo:hi], tau[lo:hi] = a_s, t_s
+        segments.append(seg)
+    poses = _sample_poses(res, 0, n, tau)
+    result = evaluate_constraints(machine, poses, alpha[:, None])
+    dexterity = result.dexterity
+    worst = result.worst[:, 0]
+    failing = np.flatnonzero(worst < 0)
+    infeasible = search_rows(res, failing) if failing.size else []
+    resolution = Resolution(
+        settings, res.alphas, res.s, alpha, tau, poses,
+        inverse_kinematics(machine.geometry, poses, alpha[:, None]).actuators[:, 0],
+        dexterity.kappa_v[:, 0], dexterity.kappa_w[:, 0], dexterity.sigma_min_ja[:, 0],
+        dexterity.measure(settings.objective)[:, 0], worst, segments, infeasible,
+        _singular_crossings(res, segments))
+    if compare:
+        resolution.comparison = compare_baselines(res, segments)
+    return resolution
+
+
+def _interp_pinned(res: Resolver, lo, hi, s_knots):
+    if res.path.pinned is None:
+        return None
+    pins = res.path.pinned[lo:hi]
+    if np.isnan(pins).all():
+        return np.full(len(s_knots), np.nan)
+    s = res.s[lo:hi]
+    idx = np.clip(np.searchsorted(s, s_knots, side="right") - 1, 0, max(len(s) - 2, 0))
+    nxt = np.minimum(idx + 1, len(s) - 1)
+    span = s[nxt] - s[idx]
+    t = np.where(span > 0, (s_knots - s[idx]) / np.where(span > 0, span, 1), 0)
+    return pins[idx] + np.clip(t, 0, 1) * (pins[nxt] - pins[idx])     # NaN where either is free
+
+
+def _solve_segment(res: Resolver, lo, hi, extra) -> SegmentKnots:
+    s_k = res.knots(lo, hi, extra)
+    pos, rot = res.path.interpolate(res.s, s_k, lo, hi)
+    pinned = _interp_pinned(res, lo, hi, s_k)
+    grid = res.grid(pos, rot, pinned)
+    feasible = np.isfinite(grid.score).any(axis=(1, 2))
+    k = len(s_k)
+    alpha = np.zeros(k)
+    tau = np.zeros(k)
+    # Knots no state makes feasible split the segment into islands, each solved on its own;
+    # the infeasible knots take the state nearest to feasibility (for reports).
+    flat = grid.worst.reshape(k, -1).argmax(axis=1)
+    jt, ia = np.unravel_index(flat, grid.worst.shape[1:])
+    alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], res.taus[jt[~feasible]]
+    for a, b in _runs(feasible):
+        sl = slice(a, b)
+        sub = StateGrid(grid.alphas, grid.taus, grid.score[sl], grid.worst[sl], grid.dex[sl])
+        al, ta, weights, floor = res.solve_knots(s_k[sl], sub)
+        al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
+                            weights, np.diff(s_k[sl]), floor)
+        alpha[sl], tau[sl] = al, ta
+    if pinned is not None:
+        tau = np.where(np.isnan(pinned), tau, pinned)
+    best = np.where(np.isfinite(grid.score), grid.score, -np.inf).max(axis=1)
+    best = np.where(np.isfinite(best), best, np.nan)
+    return SegmentKnots(lo, hi, s_k, alpha, tau, best, grid, pos, rot, pinned)
+
+
+def _runs(mask):
+    """(start, stop) of the runs of True in a 1-D mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def _to_samples(res: Resolver, seg: SegmentKnots):
+    s = res.s[seg.lo:seg.hi]
+    if len(seg.s) == 1:
+        a_s = np.full(len(s), seg.alpha[0])
+        t_s = np.full(len(s), seg.tau[0])
+    else:
+        a_s = np.interp(s, seg.s, seg.alpha)
+        t_s = np.interp(s, seg.s, seg.tau)
+    if res.path.pinned is not None:
+        pins = res.path.pinned[seg.lo:seg.hi]
+        t_s = np.where(np.isnan(pins), t_s, pins)
+    return a_s, t_s
+
+
+def _sample_poses(res: Resolver, lo, hi, tau):
+    return res.path.platform_poses(res.path.positions[lo:hi], res.path.rotations[lo:hi],
+                                   tau if res.path.five_axis else None)
+
+
+def _evaluate_samples(res: Resolver, lo, hi, alpha, tau):
+    poses = _sample_poses(res, lo, hi, tau)
+    dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)
+    return dex[:, 0], worst[:, 0]
+
+
+def search_rows(res: Resolver, rows) -> list[RowReport]:
+    """Full-grid search at toolpath rows (0-based): is some state feasible, and which is
+    best (highest dexterity if feasible, else nearest to feasible)?"""
+    rows = np.asarray(rows, dtype=int)
+    out = []
+    for start in range(0, len(rows), 2048):
+        chunk = rows[start:start + 2048]
+        grid = res.grid(res.path.positions[chunk], res.path.rotations[chunk],
+                        None if res.path.pinned is None else res.path.pinned[chunk])
+        k = len(chunk)
+        feasible = np.isfinite(grid.score).reshape(k, -1).any(axis=1)
+        pick = np.where(feasible, np.where(np.isfinite(grid.score), grid.score, -np.inf).reshape(k, -1).argmax(axis=1),
+                        grid.worst.reshape(k, -1).argmax(axis=1))
+        jt, ia = np.unravel_index(pick, grid.score.shape[1:])
+        taus = res.taus[jt]
+        if res.path.pinned is not None:
+            pins = res.path.pinned[chunk]
+            taus = np.where(np.isnan(pins), taus, pins)
+        poses = res.path.platform_poses(
+            res.path.positions[chunk], res.path.rotations[chunk], taus if res.path.five_axis else None)
+        values = evaluate_constraints(res.machine, poses, res.alphas[ia][:, None])
+        for r in range(k):
+            out.append(RowReport(int(chunk[r]), bool(feasible[r]), float(res.alphas[ia[r]]), float(taus[r]),
+                                 float(values.dexterity.kappa_v[r, 0]), float(values.dexterity.kappa_w[r, 0]),
+                                 values.violations(r, 0)))
+    return out
+
+
+def _singular_crossings(res: Resolver, segments) -> list[tuple[int, int]]:
+    """Row ranges where some knots of a segment have zero dexterity for every state."""
+    out = []
+    for seg in segments:
+        singular = seg.grid.dex.reshape(len(seg.s), -1).max(axis=1) <= 1e-9
+        for a, b in _runs(singular):
+            s = res.s[seg.lo:seg.hi]
+            inside = np.flatnonzero((s >= seg.s[a] - 1e-12) & (s <= seg.s[b - 1] + 1e-12))
+            if inside.size == 0:      # between two samples: name the pair around it
+                j = int(np.clip(np.searchsorted(s, seg.s[a]), 1, len(s) - 1))
+                inside = np.array([j - 1, j])
+            out.append((seg.lo + int(inside[0]), seg.lo + int(inside[-1])))
+    return out
+
+
+# --- baselines ---------------------------------------------------------------------------
+
+def compare_baselines(res: Resolver, segments) -> dict:
+    """Metrics of the chosen solution, the per-pose greedy best and the best single fixed
+    alpha, all on the same knots: min and mean dexterity, max |d alpha / ds| (deg per
+    length unit) and the travel of L6 and L7. Infeasible knots count as dexterity 0."""
+    m = len(res.alphas)
+    # the best fixed alpha over the whole path: most feasible knots, then highest mean
+    counts = np.zeros(m)
+    sums = np.zeros(m)
+    for seg in segments:
+        best = np.nan_to_num(seg.best_over_tau, nan=-1.0)
+        counts += (best >= 0).sum(axis=0)
+        sums += np.clip(best, 0, None).sum(axis=0)
+    fixed_index = int(np.lexsort((sums, counts))[-1])
+    choices = {"chosen": [], "greedy": [], "fixed_alpha": []}
+    for seg in segments:
+        k = len(seg.s)
+        score = seg.grid.score
+        flat = np.where(np.isfinite(score), score, -np.inf).reshape(k, -1)
+        jt, ia = np.unravel_index(flat.argmax(axis=1), score.shape[1:])
+        choices["greedy"].append((seg, res.alphas[ia], res.taus[jt]))
+        col = np.where(np.isfinite(score[:, :, fixed_index]), score[:, :, fixed_index], -np.inf)
+        choices["fixed_alpha"].append((seg, np.full(k, res.alphas[fixed_index]), res.taus[col.argmax(axis=1)]))
+        choices["chosen"].append((seg, seg.alpha, seg.tau))
+    out = {name: _metrics(res, parts) for name, parts in choices.items()}
+    out["fixed_alpha"]["alpha_deg"] = float(np.degrees(res.alphas[fixed_index]))
+    return out
+
+
+def _metrics(res: Resolver, parts) -> dict:
+    dex_all, w_all, rate, travel6, travel7 = [], [], 0.0, 0.0, 0.0
+    for seg, alpha, tau in parts:
+        tau = tau if seg.pinned is None else np.where(np.isnan(seg.pinned), tau, seg.pinned)
+        poses = res.path.platform_poses(seg.positions, seg.rotations, tau if res.path.five_axis else None)
+        dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)
+        dex = np.where(worst[:, 0] >= 0, dex[:, 0], 0.0)
+        ds = np.diff(seg.s)
+        dex_all.append(dex)
+        w_all.append(_trapezoid_weights(ds))
+        if len(ds):
+            dalpha = np.abs(wrap_angle(np.diff(alpha)))
+            rate = max(rate, float(np.max(dalpha / np.maximum(ds, 1e-300))))
+            act = inverse_kinematics(res.machine.geometry, poses, alpha[:, None]).actuators[:, 0]
+            travel6 += float(np.nansum(np.abs(np.diff(act[:, 5]))))
+            travel7 += float(np.nansum(np.abs(np.diff(act[:, 6]))))
+    dex = np.concatenate(dex_all)
+    w = np.concatenate(w_all)
+    return {"min_dexterity": float(dex.min()),
+            "mean_dexterity": float(np.sum(dex * w) / np.sum(w)) if np.sum(w) > 0 else float(dex.mean()),
+            "max_dalpha_ds_deg": float(np.degrees(rate)),
+            "travel_L6": travel6, "travel_L7": travel7}

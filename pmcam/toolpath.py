@@ -1,0 +1,356 @@
+"""Toolpaths: tool (TCP) poses in the workpiece frame, read from CSV or APT CLDATA.
+
+Formats are those of spec/interfaces.md. A :class:`Toolpath` holds n rows:
+
+- ``positions`` : (n, 3) TCP in the workpiece frame, machine length unit.
+- ``axes`` : (n, 3) unit tool axes (five-axis input), or None.
+- ``euler`` : (n, 3) ZYZ angles of the tool frame in the workpiece frame, rad (six-axis
+  input), or None. Exactly one of ``axes`` and ``euler`` is set.
+- ``torsion`` : (n,) pinned tool torsion, rad, NaN where free (five-axis only), or None.
+- ``feed`` : (n,) commanded feed, length units per minute, NaN where none was given yet.
+- ``rapid`` : (n,) True where the row is reached by a positioning move.
+- ``lines`` : (n,) the file line of each row (1-based).
+
+Readers stream the file line by line into typed arrays, so a million-row file costs a
+few tens of MB, and stop at the first unusable value with a :class:`ToolpathError`
+naming file, line and column.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from array import array
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ToolpathError
+from .frames import axis_to_tilt_azimuth, zyz_to_matrix
+from .machine import LENGTH_UNITS_M, Machine
+
+
+@dataclass(frozen=True)
+class Toolpath:
+    source: str
+    positions: np.ndarray
+    axes: np.ndarray | None
+    euler: np.ndarray | None
+    torsion: np.ndarray | None
+    feed: np.ndarray
+    rapid: np.ndarray
+    lines: np.ndarray
+    warnings: tuple[str, ...] = field(default=())
+
+    def __len__(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def five_axis(self) -> bool:
+        """True when the torsion about the tool axis is free for the planner to choose."""
+        return self.axes is not None
+
+    @property
+    def tool_axes(self) -> np.ndarray:
+        """(n, 3) unit tool axes in the workpiece frame."""
+        if self.axes is not None:
+            return self.axes
+        return zyz_to_matrix(self.euler[:, 0], self.euler[:, 1], self.euler[:, 2])[:, :, 2]
+
+    def tool_rotations(self, tool_torsion=None) -> np.ndarray:
+        """(n, 3, 3) tool frames in the workpiece frame.
+
+        Six-axis input: the given ZYZ angles. Five-axis input: ``Rz(phi) Ry(theta)
+        Rz(tau - phi)`` with theta, phi of the axis and tau the tool torsion (rad; (n,) or
+        scalar; the pinned torsion where the file gives one, else 0).
+        """
+        if self.euler is not None:
+            return zyz_to_matrix(self.euler[:, 0], self.euler[:, 1], self.euler[:, 2])
+        theta, phi = axis_to_tilt_azimuth(self.axes)
+        tau = np.zeros(len(self)) if tool_torsion is None else np.broadcast_to(tool_torsion, (len(self),))
+        if self.torsion is not None:
+            tau = np.where(np.isnan(self.torsion), tau, self.torsion)
+        return zyz_to_matrix(phi, theta, tau - phi)
+
+    def tool_transforms(self, tool_torsion=None) -> np.ndarray:
+        """(n, 4, 4) tool frames in the workpiece frame (see :meth:`tool_rotations`)."""
+        out = np.zeros((len(self), 4, 4))
+        out[:, :3, :3] = self.tool_rotations(tool_torsion)
+        out[:, :3, 3] = self.positions
+        out[:, 3, 3] = 1.0
+        return out
+
+
+def unit_scale(units: str | None, machine: Machine) -> float:
+    """Factor from toolpath length unit to the machine's (None: the machine's own)."""
+    if units is None:
+        return 1.0
+    return LENGTH_UNITS_M[units] / LENGTH_UNITS_M[machine.length_unit]
+
+
+def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None = None) -> Toolpath:
+    """Read a CSV or APT CLDATA toolpath (chosen by content: APT files start with an APT
+    word, CSV files with a header row) in ``units`` (default: the machine's unit)."""
+    path = Path(path)
+    if units is not None and units not in LENGTH_UNITS_M:
+        raise ToolpathError(path, None, None, f"unknown unit {units!r} (use one of {', '.join(LENGTH_UNITS_M)})")
+    try:
+        handle = open(path, "r", encoding="utf-8", errors="strict", newline="")
+    except OSError as exc:
+        raise ToolpathError(path, None, None, f"cannot read toolpath: {exc.strerror}") from None
+    scale = unit_scale(units, machine)
+    with handle:
+        try:
+            first = _first_content_line(handle)
+            handle.seek(0)
+            if first is not None and _APT_START.match(first):
+                return _read_apt(handle, str(path), scale, units or machine.length_unit)
+            return _read_csv(handle, str(path), scale)
+        except UnicodeDecodeError as exc:
+            raise ToolpathError(path, None, None, f"not a text file ({exc.reason})") from None
+
+
+_APT_START = re.compile(r"^\s*(\$\$|[A-Z][A-Z0-9]*\s*/|GOTO|RAPID|FINI|MULTAX|FEDRAT|PARTNO|UNITS)",
+                        re.IGNORECASE)
+
+
+def _first_content_line(handle):
+    for line in handle:
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line
+    return None
+
+
+# --- CSV ------------------------------------------------------------------------------
+
+_ORIENT_AXIS = ("i", "j", "k")
+_ORIENT_EULER = ("phi", "theta", "psi")
+_KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsion"}
+_MOTION = {"cut": False, "g1": False, "g01": False, "rapid": True, "g0": True, "g00": True}
+
+
+def _read_csv(handle, source: str, scale: float) -> Toolpath:
+    header = None
+    header_line = 0
+    lineno = 0
+    for raw in handle:
+        lineno += 1
+        text = raw.rstrip("\r\n")
+        if not text.strip() or text.lstrip().startswith("#"):
+            continue
+        header, header_line = text, lineno
+        break
+    if header is None:
+        raise ToolpathError(source, None, None, "empty toolpath: no header row and no data")
+    fields, starts = _split(header)
+    names = [f.strip().lower() for f in fields]
+    index = {}
+    for col, name in enumerate(names):
+        if name not in _KNOWN:
+            raise ToolpathError(source, header_line, starts[col] + 1,
+                                f"unknown column {fields[col].strip()!r} (known: x, y, z, i, j, k, "
+                                "phi, theta, psi, feed, motion, torsion)")
+        if name in index:
+            raise ToolpathError(source, header_line, starts[col] + 1, f"column {name!r} appears twice")
+        index[name] = col
+    for name in ("x", "y", "z"):
+        if name not in index:
+            raise ToolpathError(source, header_line, None, f"missing column {name!r}")
+    has_axis = [n for n in _ORIENT_AXIS if n in index]
+    has_euler = [n for n in _ORIENT_EULER if n in index]
+    if has_axis and has_euler:
+        second = max(index[has_axis[0]], index[has_euler[0]])
+        raise ToolpathError(source, header_line, starts[second] + 1,
+                            "both orientation forms given (i, j, k and phi, theta, psi): use one")
+    if not has_axis and not has_euler:
+        raise ToolpathError(source, header_line, None,
+                            "missing orientation columns: give i, j, k (tool axis) or phi, theta, psi")
+    orient = _ORIENT_AXIS if has_axis else _ORIENT_EULER
+    for name in orient:
+        if name not in index:
+            raise ToolpathError(source, header_line, None, f"missing column {name!r}")
+    if "torsion" in index and not has_axis:
+        raise ToolpathError(source, header_line, starts[index["torsion"]] + 1,
+                            "a torsion column goes with i, j, k input only (phi, theta, psi fix it)")
+
+    numeric = ["x", "y", "z", *orient] + [n for n in ("feed", "torsion") if n in index]
+    columns = {n: array("d") for n in numeric}
+    rapid = array("b")
+    lines = array("q")
+    motion_col = index.get("motion")
+    ncols = len(names)
+    feed_now = math.nan
+    torsion_now = math.nan
+    for raw in handle:
+        lineno += 1
+        text = raw.rstrip("\r\n")
+        if not text.strip() or text.lstrip().startswith("#"):
+            continue
+        fields, starts = _split(text)
+        if len(fields) != ncols:
+            raise ToolpathError(source, lineno, None,
+                                f"expected {ncols} fields as in the header (line {header_line}), got {len(fields)}")
+        for name in numeric:
+            col = index[name]
+            cell = fields[col].strip()
+            if name in ("feed", "torsion") and cell == "":
+                value = feed_now if name == "feed" else math.nan
+            else:
+                try:
+                    value = float(cell)
+                except ValueError:
+                    raise ToolpathError(source, lineno, starts[col] + 1,
+                                        f"{cell!r} is not a number (column {name})") from None
+                if not math.isfinite(value):
+                    raise ToolpathError(source, lineno, starts[col] + 1,
+                                        f"{cell} is not a finite number (column {name})")
+                if name == "feed":
+                    if value <= 0:
+                        raise ToolpathError(source, lineno, starts[col] + 1,
+                                            f"feed must be positive, got {cell}")
+                    feed_now = value
+            columns[name].append(value)
+        if orient is _ORIENT_AXIS:
+            i, j, k = (columns[n][-1] for n in _ORIENT_AXIS)
+            if i * i + j * j + k * k < 1e-24:
+                raise ToolpathError(source, lineno, starts[index["i"]] + 1, "zero tool axis (i, j, k = 0, 0, 0)")
+        if motion_col is not None:
+            word = fields[motion_col].strip().lower()
+            if word not in _MOTION:
+                raise ToolpathError(source, lineno, starts[motion_col] + 1,
+                                    f"motion must be cut, rapid, G1 or G0, got {fields[motion_col].strip()!r}")
+            rapid.append(_MOTION[word])
+        else:
+            rapid.append(False)
+        lines.append(lineno)
+    del torsion_now
+    if not lines:
+        raise ToolpathError(source, header_line, None, "empty toolpath: a header but no data rows")
+    n = len(lines)
+    positions = np.column_stack([np.frombuffer(columns[c], dtype=float) for c in "xyz"]) * scale
+    axes = euler = torsion = None
+    if orient is _ORIENT_AXIS:
+        axes = np.column_stack([np.frombuffer(columns[c], dtype=float) for c in _ORIENT_AXIS])
+        axes /= np.linalg.norm(axes, axis=1)[:, None]
+        if "torsion" in columns:
+            torsion = np.radians(np.frombuffer(columns["torsion"], dtype=float))
+    else:
+        euler = np.radians(np.column_stack([np.frombuffer(columns[c], dtype=float) for c in _ORIENT_EULER]))
+    feed = (np.frombuffer(columns["feed"], dtype=float) * scale if "feed" in columns
+            else np.full(n, np.nan))
+    return Toolpath(source, positions, axes, euler, torsion, feed,
+                    np.frombuffer(rapid, dtype=np.int8).astype(bool), np.frombuffer(lines, dtype=np.int64).copy())
+
+
+def _split(text: str):
+    """Fields of a CSV line and the 0-based character column where each starts."""
+    fields = text.split(",")
+    starts, pos = [], 0
+    for f in fields:
+        starts.append(pos)
+        pos += len(f) + 1
+    return fields, starts
+
+
+# --- APT CLDATA -----------------------------------------------------------------------
+
+_FEED_UNITS_M = {"MMPM": 1e-3, "IPM": 0.0254}
+
+
+def _read_apt(handle, source: str, scale: float, units: str) -> Toolpath:
+    xs, ys, zs, ii, jj, kk = (array("d") for _ in range(6))
+    feed, rapid, lines = array("d"), array("b"), array("q")
+    skipped: dict[str, list[int]] = {}
+    axis = (0.0, 0.0, 1.0)
+    feed_now = math.nan
+    rapid_next = False
+    lineno = 0
+    pending = ""
+    pending_line = 0
+    for raw in handle:
+        lineno += 1
+        text = raw.rstrip("\r\n")
+        stripped = text.strip()
+        if stripped.startswith("$$") or not stripped:
+            if pending:
+                raise ToolpathError(source, lineno, None, "a continued statement ends at a comment or blank line")
+            continue
+        comment = text.find("$$")
+        if comment >= 0:
+            text = text[:comment]
+        if text.rstrip().endswith("$"):            # continuation onto the next line
+            if not pending:
+                pending_line = lineno
+            pending += text.rstrip()[:-1]
+            continue
+        if pending:
+            text, start_line, pending = pending + text, pending_line, ""
+        else:
+            start_line = lineno
+        word, _, rest = text.strip().partition("/")
+        word = word.strip().upper()
+        args = [a.strip() for a in rest.split(",")] if rest.strip() else []
+        offset = text.find("/") + 2 if "/" in text else 1
+        if word == "GOTO":
+            if len(args) not in (3, 6):
+                raise ToolpathError(source, start_line, offset,
+                                    f"GOTO takes 3 or 6 numbers (x, y, z[, i, j, k]), got {len(args)}")
+            values = []
+            col = offset
+            for a in args:
+                try:
+                    v = float(a)
+                except ValueError:
+                    raise ToolpathError(source, start_line, col, f"{a!r} is not a number (GOTO)") from None
+                if not math.isfinite(v):
+                    raise ToolpathError(source, start_line, col, f"{a} is not a finite number (GOTO)")
+                values.append(v)
+                col += len(a) + 1
+            if len(values) == 6:
+                norm = math.sqrt(values[3] ** 2 + values[4] ** 2 + values[5] ** 2)
+                if norm < 1e-12:
+                    raise ToolpathError(source, start_line, offset, "zero tool axis (i, j, k = 0, 0, 0)")
+                axis = (values[3] / norm, values[4] / norm, values[5] / norm)
+            xs.append(values[0]); ys.append(values[1]); zs.append(values[2])
+            ii.append(axis[0]); jj.append(axis[1]); kk.append(axis[2])
+            feed.append(feed_now)
+            rapid.append(rapid_next)
+            rapid_next = False
+            lines.append(start_line)
+        elif word == "FEDRAT":
+            number, unit = None, None
+            for a in args:
+                if a.upper() in _FEED_UNITS_M:
+                    unit = a.upper()
+                else:
+                    try:
+                        number = float(a)
+                    except ValueError:
+                        raise ToolpathError(source, start_line, offset, f"{a!r} is not a feed (FEDRAT)") from None
+            if number is None or not math.isfinite(number) or number <= 0:
+                raise ToolpathError(source, start_line, offset, "FEDRAT needs a positive feed")
+            factor = _FEED_UNITS_M[unit] / LENGTH_UNITS_M[units] if unit else 1.0
+            feed_now = number * factor
+        elif word == "RAPID":
+            rapid_next = True
+        elif word == "MULTAX":
+            pass                                    # GOTO with 6 numbers carries the axis either way
+        elif word == "FINI":
+            break
+        else:
+            skipped.setdefault(word or text.strip()[:20], []).append(start_line)
+    if pending:
+        raise ToolpathError(source, pending_line, None, "the file ends inside a continued statement")
+    if not lines:
+        raise ToolpathError(source, None, None, "empty toolpath: no GOTO statements")
+    warnings = tuple(
+        f"{source}:{at[0]}: skipped APT word {w}" + (f" (and {len(at) - 1} more, lines {at[1]}..{at[-1]})"
+                                                    if len(at) > 1 else "")
+        for w, at in skipped.items())
+    positions = np.column_stack([np.frombuffer(a, dtype=float) for a in (xs, ys, zs)]) * scale
+    axes = np.column_stack([np.frombuffer(a, dtype=float) for a in (ii, jj, kk)])
+    return Toolpath(source, positions, axes, None, None, np.frombuffer(feed, dtype=float) * scale,
+                    np.frombuffer(rapid, dtype=np.int8).astype(bool),
+                    np.frombuffer(lines, dtype=np.int64).copy(), warnings)

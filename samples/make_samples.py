@@ -1,0 +1,110 @@
+"""Regenerate the bundled sample toolpaths: ``python samples/make_samples.py``.
+
+Every sample is sized for the seed machine (unit mm, workspace about x, y in +-0.3,
+z about 1.9 to 2.2) and, as the kinematics spec advises, runs the platform tilted and
+twisted: tilt about 25 to 45 deg, torsion kept on one side of zero.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+
+
+def write(name, header, rows, comment):
+    with open(HERE / name, "w") as f:
+        f.write(f"# {comment}\n")
+        f.write(",".join(header) + "\n")
+        for row in rows:
+            f.write(",".join(v if isinstance(v, str) else f"{v:.6f}" for v in row) + "\n")
+
+
+def axis(tilt_deg, azimuth_deg):
+    t, a = np.radians(tilt_deg), np.radians(azimuth_deg)
+    return np.array([np.cos(a) * np.sin(t), np.sin(a) * np.sin(t), np.cos(t)])
+
+
+def helix():
+    """Five-axis: the tool axis (tilt 42) winds 450 deg of azimuth around a descending helix."""
+    u = np.linspace(0.0, 1.0, 721)
+    az = 450.0 * u
+    rows = []
+    for t, a in zip(u, az):
+        p = [0.1 * np.cos(np.radians(a)), 0.1 * np.sin(np.radians(a)), 2.04 - 0.06 * t]
+        rows.append([*p, *axis(42.0, a), 30.0])
+    write("helix_5axis.csv", ["x", "y", "z", "i", "j", "k", "feed"], rows,
+          "five-axis helix: tool axis tilted 42 deg winding 450 deg of azimuth (alpha must wrap)")
+
+
+def raster():
+    """Five-axis raster over a saddle z = 2 + 0.4 (x^2 - y^2); the tool axis is the surface
+    normal leaned 35 deg towards -y (a fixed lead angle), zig-zag passes joined by cuts."""
+    rows = []
+    xs = np.linspace(-0.15, 0.15, 61)
+    for k, y in enumerate(np.linspace(-0.12, 0.12, 7)):
+        for x in (xs if k % 2 == 0 else xs[::-1]):
+            z = 2.0 + 0.4 * (x * x - y * y)
+            normal = np.array([-0.8 * x, 0.8 * y, 1.0])
+            normal /= np.linalg.norm(normal)
+            lean = normal + np.tan(np.radians(35.0)) * np.array([0.0, -1.0, 0.0])
+            rows.append([x, y, z, *(lean / np.linalg.norm(lean))])
+    write("raster_5axis.csv", ["x", "y", "z", "i", "j", "k"], rows,
+          "five-axis raster over a saddle, tool axis = normal leaned 35 deg (zig-zag)")
+
+
+def flank():
+    """Six-axis: a circle at tilt 45 and torsion -45 held fixed; the tilt azimuth turns with
+    the circle (phi from 0 to 360) so psi = torsion - phi."""
+    rows = []
+    for a in np.linspace(0.0, 360.0, 361):
+        r = np.radians(a)
+        rows.append([0.1 * np.cos(r), 0.1 * np.sin(r), 2.0, a, 45.0, -45.0 - a, 20.0])
+    write("circle_6axis.csv", ["x", "y", "z", "phi", "theta", "psi", "feed"], rows,
+          "six-axis circle: tilt 45, torsion -45 held, tilt azimuth turning with the circle")
+
+
+def rapids():
+    """Five-axis: three straight passes at different tool tilts, joined by rapid moves."""
+    rows = []
+    for k, (y, tilt, az) in enumerate([(-0.1, 30.0, 90.0), (0.0, 40.0, 120.0), (0.1, 35.0, 60.0)]):
+        for j, x in enumerate(np.linspace(-0.15, 0.15, 41)):
+            rows.append([x, y, 2.0, *axis(tilt, az), "rapid" if j == 0 else "cut", 25.0])
+    write("rapids_5axis.csv", ["x", "y", "z", "i", "j", "k", "motion", "feed"], rows,
+          "five-axis passes joined by rapid moves")
+
+
+def crossing():
+    """The tool axis swings past the zenith (tilt 43 -> 16 -> 43, azimuth 180 -> 0)
+    over the centre. Six-axis form: untwisted (torsion 0) all along, so it runs into the
+    level untwisted singularity band and is refused. Five-axis form: the planner chooses
+    the torsion and keeps the platform out of that band."""
+    u = np.linspace(-1.0, 1.0, 201)
+    rows5, rows6 = [], []
+    for t in u:
+        tilt = 16.0 + 27.0 * t * t
+        az = 90.0 - 90.0 * t      # 180 at the start, 0 at the end
+        p = [0.15 * t, 0.0, 2.0]
+        rows5.append([*p, *axis(tilt, az)])
+        rows6.append([*p, az, tilt, -az])
+    write("crossing_5axis.csv", ["x", "y", "z", "i", "j", "k"], rows5,
+          "five-axis swing past the zenith: planned by choosing the torsion")
+    write("crossing_6axis.csv", ["x", "y", "z", "phi", "theta", "psi"], rows6,
+          "six-axis swing past the zenith, untwisted: refused (the untwisted singularity band)")
+
+
+def apt():
+    """The helix as APT CLDATA, to show the APT reader."""
+    lines = ["$$ pmcam sample: five-axis helix as APT CLDATA", "PARTNO/HELIX", "UNITS/MM",
+             "MULTAX/ON", "FEDRAT/30.0,MMPM", "RAPID"]
+    for k, a in enumerate(np.linspace(0.0, 360.0, 181)):
+        r = np.radians(a)
+        p = [0.1 * np.cos(r), 0.1 * np.sin(r), 2.04 - 0.04 * a / 360]
+        ax = axis(42.0, a)
+        lines.append("GOTO/" + ",".join(f"{v:.6f}" for v in (*p, *ax)))
+    lines += ["SPINDL/OFF", "FINI"]
+    (HERE / "helix_5axis.apt").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    helix(); raster(); flank(); rapids(); crossing(); apt()
