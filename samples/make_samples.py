@@ -26,15 +26,15 @@ def axis(tilt_deg, azimuth_deg):
 
 
 def helix():
-    """Five-axis: the tool axis (tilt 42) winds 450 deg of azimuth around a descending helix."""
-    u = np.linspace(0.0, 1.0, 721)
-    az = 450.0 * u
+    """Five-axis: the tool axis (tilt 45) winds 400 deg of azimuth around a descending helix."""
+    u = np.linspace(0.0, 1.0, 641)
+    az = 400.0 * u
     rows = []
     for t, a in zip(u, az):
-        p = [0.1 * np.cos(np.radians(a)), 0.1 * np.sin(np.radians(a)), 2.04 - 0.06 * t]
-        rows.append([*p, *axis(42.0, a), 30.0])
+        p = [0.1 * np.cos(np.radians(a)), 0.1 * np.sin(np.radians(a)), 2.05 - 0.04 * t]
+        rows.append([*p, *axis(45.0, a), 30.0])
     write("helix_5axis.csv", ["x", "y", "z", "i", "j", "k", "feed"], rows,
-          "five-axis helix: tool axis tilted 42 deg winding 450 deg of azimuth (alpha must wrap)")
+          "five-axis helix: tool axis tilted 45 deg winding 400 deg of azimuth (alpha must wrap)")
 
 
 def raster():
@@ -54,36 +54,39 @@ def raster():
 
 
 def flank():
-    """Six-axis: a circle at tilt 45 and torsion -45 held fixed; the tilt azimuth turns with
+    """Six-axis: a circle at tilt 40 and torsion -50 held fixed; the tilt azimuth turns with
     the circle (phi from 0 to 360) so psi = torsion - phi."""
     rows = []
     for a in np.linspace(0.0, 360.0, 361):
         r = np.radians(a)
-        rows.append([0.1 * np.cos(r), 0.1 * np.sin(r), 2.0, a, 45.0, -45.0 - a, 20.0])
+        rows.append([0.1 * np.cos(r), 0.1 * np.sin(r), 2.0, a, 40.0, -50.0 - a, 20.0])
     write("circle_6axis.csv", ["x", "y", "z", "phi", "theta", "psi", "feed"], rows,
-          "six-axis circle: tilt 45, torsion -45 held, tilt azimuth turning with the circle")
+          "six-axis circle: tilt 40, torsion -50 held, tilt azimuth turning with the circle")
 
 
 def rapids():
-    """Five-axis: three straight passes at different tool tilts, joined by rapid moves."""
+    """Five-axis: three arcs (tool tilt 35, axis leaning along the arc's tangent) joined by
+    rapid moves."""
     rows = []
-    for k, (y, tilt, az) in enumerate([(-0.1, 30.0, 90.0), (0.0, 40.0, 120.0), (0.1, 35.0, 60.0)]):
-        for j, x in enumerate(np.linspace(-0.15, 0.15, 41)):
-            rows.append([x, y, 2.0, *axis(tilt, az), "rapid" if j == 0 else "cut", 25.0])
+    for radius, start in [(0.08, 0.0), (0.12, 120.0), (0.1, 240.0)]:
+        for j, a in enumerate(np.linspace(start, start + 120.0, 41)):
+            r = np.radians(a)
+            rows.append([radius * np.cos(r), radius * np.sin(r), 2.0, *axis(35.0, a + 90.0),
+                         "rapid" if j == 0 else "cut", 25.0])
     write("rapids_5axis.csv", ["x", "y", "z", "i", "j", "k", "motion", "feed"], rows,
-          "five-axis passes joined by rapid moves")
+          "five-axis arcs joined by rapid moves")
 
 
 def crossing():
-    """The tool axis swings past the zenith (tilt 43 -> 16 -> 43, azimuth 180 -> 0)
-    over the centre. Six-axis form: untwisted (torsion 0) all along, so it runs into the
-    level untwisted singularity band and is refused. Five-axis form: the planner chooses
-    the torsion and keeps the platform out of that band."""
+    """The tool axis swings past the zenith over the centre (tilt 40 -> 12 -> 40, azimuth
+    162 -> -18). Six-axis form: untwisted (torsion 0) all along, so it runs through the
+    untwisted singularity band around the level pose and is refused. Five-axis form: the
+    planner chooses the torsion and keeps the platform out of that band."""
     u = np.linspace(-1.0, 1.0, 201)
     rows5, rows6 = [], []
     for t in u:
-        tilt = 16.0 + 27.0 * t * t
-        az = 90.0 - 90.0 * t      # 180 at the start, 0 at the end
+        tilt = 12.0 + 28.0 * t * t
+        az = 72.0 - 90.0 * t
         p = [0.15 * t, 0.0, 2.0]
         rows5.append([*p, *axis(tilt, az)])
         rows6.append([*p, az, tilt, -az])
@@ -99,8 +102,8 @@ def apt():
              "MULTAX/ON", "FEDRAT/30.0,MMPM", "RAPID"]
     for k, a in enumerate(np.linspace(0.0, 360.0, 181)):
         r = np.radians(a)
-        p = [0.1 * np.cos(r), 0.1 * np.sin(r), 2.04 - 0.04 * a / 360]
-        ax = axis(42.0, a)
+        p = [0.1 * np.cos(r), 0.1 * np.sin(r), 2.05 - 0.04 * a / 360]
+        ax = axis(45.0, a)
         lines.append("GOTO/" + ",".join(f"{v:.6f}" for v in (*p, *ax)))
     lines += ["SPINDL/OFF", "FINI"]
     (HERE / "helix_5axis.apt").write_text("\n".join(lines) + "\n")

@@ -1,0 +1,1 @@
+"""pmcam's command-line front end (installed as ``pmcam_cli``; console script ``pmcam``)."""

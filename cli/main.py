@@ -1,0 +1,71 @@
+"""The ``pmcam`` command group: logging, error mapping and the commands.
+
+Exit status (spec/interfaces.md): 0 done; 1 refused on the merits; 2 unusable input or
+usage; 3 an internal error of pmcam (a bug: run with --debug for the traceback).
+"""
+
+import logging
+import sys
+
+import click
+
+from pmcam import __version__
+
+COMMANDS = {"check": "pmcam_cli.check", "plan": "pmcam_cli.plan"}
+
+
+class LazyGroup(click.Group):
+    """Commands import their modules (numpy, scipy, numba) only when run, so that
+    ``pmcam --help`` stays quick."""
+
+    def list_commands(self, ctx):
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx, name):
+        if name not in COMMANDS:
+            return None
+        import importlib
+        return importlib.import_module(COMMANDS[name]).command
+
+    def invoke(self, ctx):
+        from pmcam.errors import InputError, PmcamError, RefusedError
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.ClickException, click.Abort):
+            raise
+        except InputError as exc:
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"pmcam: error: {exc}", err=True)
+            ctx.exit(2)
+        except RefusedError as exc:
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"pmcam: refused: {exc}", err=True)
+            ctx.exit(1)
+        except PmcamError as exc:
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"pmcam: error: {exc}", err=True)
+            ctx.exit(1)
+        except Exception as exc:  # noqa: BLE001 - no traceback reaches a user without --debug
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            click.echo(f"pmcam: internal error: {type(exc).__name__}: {exc} "
+                       "(run with --debug for the traceback)", err=True)
+            ctx.exit(3)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="pmcam")
+@click.option("--debug", is_flag=True, help="Show Python tracebacks on errors.")
+@click.option("-v", "--verbose", count=True, help="More log output (repeatable).")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+@click.pass_context
+def cli(ctx, debug, verbose, quiet):
+    """pmcam: trajectory planning for the 7-actuator redundant parallel manipulator."""
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+    ctx.obj["quiet"] = quiet
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="pmcam: %(levelname)s: %(message)s", stream=sys.stderr)

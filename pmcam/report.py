@@ -1,0 +1,167 @@
+"""Check and plan reports: JSON-ready dictionaries, text tables, atomic file output.
+
+Angles in reports are degrees; lengths in the machine unit; rows are 1-based data rows of
+the toolpath and ``line`` the file line. Files are written to a temporary name in the
+same directory and renamed only when complete, so a failed run never leaves a partial
+file under the final name.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from .frames import wrap_angle
+from .machine import Machine
+from .redundancy import Resolution, Resolver, RowReport, search_rows
+from .toolpath import Toolpath
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike, mode: str = "w"):
+    """Open a temporary file beside ``path``; rename it to ``path`` only on success."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, mode) as handle:
+            yield handle
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_json(path, data) -> None:
+    with atomic_output(path) as handle:
+        json.dump(data, handle, indent=2, allow_nan=False)
+        handle.write("\n")
+
+
+def _num(value, digits=6):
+    value = float(value)
+    return round(value, digits) if math.isfinite(value) else None
+
+
+def tool_torsion_deg(toolpath: Toolpath, row: int, tau: float) -> float:
+    """Torsion about the tool axis (deg): the chosen tau for five-axis input, the given
+    tool frame's phi + psi for six-axis input."""
+    if toolpath.five_axis:
+        return float(np.degrees(wrap_angle(tau)))
+    return float(np.degrees(wrap_angle(toolpath.euler[row, 0] + toolpath.euler[row, 2])))
+
+
+def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
+    return {
+        "row": report.row + 1,
+        "line": int(toolpath.lines[report.row]),
+        "feasible": report.feasible,
+        "alpha_deg": _num(np.degrees(wrap_angle(report.alpha)), 4),
+        "torsion_deg": _num(tool_torsion_deg(toolpath, report.row, report.tau), 4),
+        "kappa_v": _num(report.kappa_v),
+        "kappa_w": _num(report.kappa_w),
+        "violations": [{"constraint": v["constraint"], "value": _num(v["value"]),
+                        "limit": _num(v["limit"])} for v in report.violations],
+    }
+
+
+def check_report(machine: Machine, toolpath: Toolpath, resolver: Resolver,
+                 resolution: Resolution, all_rows: bool = False) -> dict:
+    """The ``pmcam check`` report: every pose, feasible when some state satisfies all."""
+    if all_rows:
+        rows = search_rows(resolver, np.arange(len(toolpath)))
+    else:
+        # A row the smooth plan already satisfies is feasible; the others get a full search.
+        rows = [r for r in resolution.infeasible if not r.feasible] if resolution.infeasible else []
+    infeasible = [r for r in rows if not r.feasible]
+    n_bad = len(infeasible) if not all_rows else sum(not r.feasible for r in rows)
+    return {
+        "toolpath": toolpath.source,
+        "machine": machine.name,
+        "poses": len(toolpath),
+        "feasible": len(toolpath) - n_bad,
+        "rows": [row_entry(toolpath, r) for r in (rows if all_rows else infeasible)],
+        "warnings": list(toolpath.warnings),
+    }
+
+
+def row_ranges(entries: list[dict]) -> list[dict]:
+    """Group consecutive infeasible rows with the same binding constraint."""
+    out = []
+    for e in entries:
+        if e["feasible"]:
+            continue
+        binding = e["violations"][0] if e["violations"] else {"constraint": "?", "value": None, "limit": None}
+        margin = (None if binding["value"] is None or binding["limit"] is None
+                  else abs(binding["value"] - binding["limit"]))
+        if out and out[-1]["last_row"] == e["row"] - 1 and out[-1]["constraint"] == binding["constraint"]:
+            r = out[-1]
+            r["last_row"], r["last_line"] = e["row"], e["line"]
+            if margin is not None and (r["worst_by"] is None or margin > r["worst_by"]):
+                r["worst_by"], r["value"], r["limit"] = margin, binding["value"], binding["limit"]
+        else:
+            out.append({"first_row": e["row"], "last_row": e["row"], "first_line": e["line"],
+                        "last_line": e["line"], "constraint": binding["constraint"],
+                        "value": binding["value"], "limit": binding["limit"], "worst_by": margin})
+    return out
+
+
+def format_ranges(ranges: list[dict]) -> list[str]:
+    lines = [f"  {'rows':>13}  {'lines':>13}  {'binding constraint':<24} {'value':>10} {'limit':>8} {'missed by':>10}"]
+    for r in ranges:
+        rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
+        lines_ = f"{r['first_line']}-{r['last_line']}" if r["last_line"] != r["first_line"] else str(r["first_line"])
+        value = "-" if r["value"] is None else f"{r['value']:.4g}"
+        limit = "-" if r["limit"] is None else f"{r['limit']:.4g}"
+        by = "-" if r["worst_by"] is None else f"{r['worst_by']:.3g}"
+        lines.append(f"  {rows:>13}  {lines_:>13}  {r['constraint']:<24} {value:>10} {limit:>8} {by:>10}")
+    return lines
+
+
+def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) -> dict:
+    """The redundancy part of the plan report: what was chosen and how it compares."""
+    toolpath_rows = len(toolpath)
+    worst_row = int(np.argmin(resolution.dex)) if toolpath_rows else 0
+    crossings = [{"first_row": a + 1, "last_row": b + 1, "first_line": int(toolpath.lines[a]),
+                  "last_line": int(toolpath.lines[b])} for a, b in resolution.singular_crossings]
+    return {
+        "toolpath": toolpath.source,
+        "machine": machine.name,
+        "poses": toolpath_rows,
+        "five_axis": toolpath.five_axis,
+        "segments": len(resolution.segments),
+        "knots": int(sum(len(s.s) for s in resolution.segments)),
+        "path_length": _num(resolution.s[-1] if toolpath_rows else 0.0),
+        "objective": resolution.settings.objective,
+        "feasible": bool(resolution.ok),
+        "min_dexterity": _num(resolution.dex.min()),
+        "min_dexterity_row": worst_row + 1,
+        "comparison": {name: {k: _num(v) for k, v in metrics.items()}
+                       for name, metrics in resolution.comparison.items()},
+        "singular_crossings": crossings,
+        "rows": [row_entry(toolpath, r) for r in resolution.infeasible],
+        "warnings": list(toolpath.warnings),
+    }
+
+
+def format_comparison(comparison: dict, unit: str) -> list[str]:
+    names = [("chosen", "chosen (DP)"), ("greedy", "per-pose greedy"), ("fixed_alpha", "best fixed alpha")]
+    lines = [f"  {'':<18} {'min dex':>8} {'mean dex':>9} {'max|dα/ds|':>12} {'L6 travel':>10} {'L7 travel':>10}",
+             f"  {'':<18} {'':>8} {'':>9} {'deg/' + unit:>12} {unit:>10} {unit:>10}"]
+    for key, label in names:
+        if key not in comparison:
+            continue
+        m = comparison[key]
+        if key == "fixed_alpha" and m.get("alpha_deg") is not None:
+            label = f"fixed alpha {m['alpha_deg']:.0f}°"
+        lines.append(f"  {label:<18} {m['min_dexterity']:>8.3f} {m['mean_dexterity']:>9.3f} "
+                     f"{m['max_dalpha_ds_deg']:>12.1f} {m['travel_L6']:>10.3f} {m['travel_L7']:>10.3f}")
+    return lines
