@@ -732,15 +732,23 @@ def compare_baselines(res: Resolver, segments) -> dict:
 
 
 def _metrics(res: Resolver, parts) -> dict:
+    """Metrics of one choice; ``objective`` is the discretised objective of the module
+    docstring (None where the choice is infeasible somewhere)."""
     dex_all, w_all, rate, travel6, travel7 = [], [], 0.0, 0.0, 0.0
+    objective, feasible = 0.0, True
     for seg, alpha, tau in parts:
         tau = tau if seg.pinned is None else np.where(np.isnan(seg.pinned), tau, seg.pinned)
         poses = res.path.platform_poses(seg.positions, seg.rotations, tau if res.path.five_axis else None)
         dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)
+        feasible &= bool(np.all(worst[:, 0] >= 0))
         dex = np.where(worst[:, 0] >= 0, dex[:, 0], 0.0)
         ds = np.diff(seg.s)
         dex_all.append(dex)
         w_all.append(_trapezoid_weights(ds))
+        penalty = (wrap_angle(np.diff(alpha)) ** 2
+                   + res.settings.torsion_weight * wrap_angle(np.diff(tau)) ** 2)
+        objective += float(np.sum(w_all[-1] * dex)
+                           - res.lam * np.sum(penalty / np.maximum(ds, 1e-300)))
         if len(ds):
             dalpha = np.abs(wrap_angle(np.diff(alpha)))
             rate = max(rate, float(np.max(dalpha / np.maximum(ds, 1e-300))))
@@ -752,4 +760,5 @@ def _metrics(res: Resolver, parts) -> dict:
     return {"min_dexterity": float(dex.min()),
             "mean_dexterity": float(np.sum(dex * w) / np.sum(w)) if np.sum(w) > 0 else float(dex.mean()),
             "max_dalpha_ds_deg": float(np.degrees(rate)),
-            "travel_L6": travel6, "travel_L7": travel7}
+            "travel_L6": travel6, "travel_L7": travel7,
+            "objective": objective if feasible else None}

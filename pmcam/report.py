@@ -144,7 +144,7 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
         "feasible": bool(resolution.ok),
         "min_dexterity": _num(resolution.dex.min()),
         "min_dexterity_row": worst_row + 1,
-        "comparison": {name: {k: _num(v) for k, v in metrics.items()}
+        "comparison": {name: {k: None if v is None else _num(v) for k, v in metrics.items()}
                        for name, metrics in resolution.comparison.items()},
         "singular_crossings": crossings,
         "rows": [row_entry(toolpath, r) for r in resolution.infeasible],

@@ -106,7 +106,7 @@ def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None =
             first = _first_content_line(handle)
             handle.seek(0)
             if first is not None and _APT_START.match(first):
-                return _read_apt(handle, str(path), scale, units or machine.length_unit)
+                return _read_apt(handle, str(path), machine, units)
             return _read_csv(handle, str(path), scale)
         except UnicodeDecodeError as exc:
             raise ToolpathError(path, None, None, f"not a text file ({exc.reason})") from None
@@ -259,7 +259,12 @@ def _split(text: str):
 _FEED_UNITS_M = {"MMPM": 1e-3, "IPM": 0.0254}
 
 
-def _read_apt(handle, source: str, scale: float, units: str) -> Toolpath:
+_APT_UNITS = {"MM": "mm", "INCHES": "in", "INCH": "in", "CM": "cm", "FEET": None}
+
+
+def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolpath:
+    """APT CLDATA. ``UNITS/MM|INCHES|CM`` sets the coordinate unit unless ``units`` is given."""
+    file_units = None
     xs, ys, zs, ii, jj, kk = (array("d") for _ in range(6))
     feed, rapid, lines = array("d"), array("b"), array("q")
     skipped: dict[str, list[int]] = {}
@@ -331,10 +336,15 @@ def _read_apt(handle, source: str, scale: float, units: str) -> Toolpath:
                         raise ToolpathError(source, start_line, offset, f"{a!r} is not a feed (FEDRAT)") from None
             if number is None or not math.isfinite(number) or number <= 0:
                 raise ToolpathError(source, start_line, offset, "FEDRAT needs a positive feed")
-            factor = _FEED_UNITS_M[unit] / LENGTH_UNITS_M[units] if unit else 1.0
-            feed_now = number * factor
+            # A feed with its own unit is kept in metres per minute until the end.
+            feed_now = number * _FEED_UNITS_M[unit] if unit else -number
         elif word == "RAPID":
             rapid_next = True
+        elif word == "UNITS" and args:
+            name = args[0].upper()
+            if name not in _APT_UNITS or _APT_UNITS[name] is None:
+                raise ToolpathError(source, start_line, offset, f"unsupported unit UNITS/{args[0]}")
+            file_units = _APT_UNITS[name]
         elif word == "MULTAX":
             pass                                    # GOTO with 6 numbers carries the axis either way
         elif word == "FINI":
@@ -349,8 +359,17 @@ def _read_apt(handle, source: str, scale: float, units: str) -> Toolpath:
         f"{source}:{at[0]}: skipped APT word {w}" + (f" (and {len(at) - 1} more, lines {at[1]}..{at[-1]})"
                                                     if len(at) > 1 else "")
         for w, at in skipped.items())
+    if units is not None and file_units is not None and units != file_units:
+        warnings += (f"{source}: the file says UNITS in {file_units}, --units {units} given: "
+                     f"using {units}",)
+    used = units or file_units
+    scale = unit_scale(used, machine)
+    metres_to_machine = 1.0 / LENGTH_UNITS_M[machine.length_unit]
+    feeds = np.frombuffer(feed, dtype=float)
+    # negative: a feed in the coordinate unit; positive: metres per minute (MMPM, IPM)
+    feeds = np.where(feeds < 0, -feeds * scale, feeds * metres_to_machine)
     positions = np.column_stack([np.frombuffer(a, dtype=float) for a in (xs, ys, zs)]) * scale
     axes = np.column_stack([np.frombuffer(a, dtype=float) for a in (ii, jj, kk)])
-    return Toolpath(source, positions, axes, None, None, np.frombuffer(feed, dtype=float) * scale,
+    return Toolpath(source, positions, axes, None, None, feeds,
                     np.frombuffer(rapid, dtype=np.int8).astype(bool),
                     np.frombuffer(lines, dtype=np.int64).copy(), warnings)
