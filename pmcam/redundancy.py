@@ -27,8 +27,9 @@ optimum over that grid exactly, with transitions of at most ``max_cells_per_knot
 alpha and of tau between knots, and only through a contiguous run of feasible cells (a
 continuous choice must pass through feasible states; a jump between disconnected
 feasible sets would leave the workspace between knots), separably in alpha then tau;
-coordinate ascent on the knots then refines it continuously. The knot solution is interpolated to every sample and verified there; a
-sample that fails becomes a knot of its own and the segment is solved again.
+coordinate ascent on the knots then refines it continuously. The knot solution is interpolated to every sample and to every knot-interval midpoint and
+verified there; an interval that fails is bisected (a new knot at its midpoint, a
+position that does not depend on the sampling) and the segment is solved again.
 
 Angles are rad inside, degrees in reports. Shapes: n samples, K knots, p torsion values,
 m alpha values.
@@ -197,7 +198,8 @@ class StateGrid:
     """Scores of K knots on the (p torsion, m alpha) grid.
 
     score : (K, p, m) dexterity where every constraint holds, -inf elsewhere.
-    worst : (K, p, m) worst normalised margin. dex : (K, p, m) dexterity regardless.
+    worst : (K, p, m) worst normalised margin. dex : (K, p, m) dexterity regardless
+    (NaN where the tilt or torsion limit ruled the state out before evaluation).
     """
     alphas: np.ndarray
     taus: np.ndarray
@@ -247,7 +249,7 @@ class Resolver:
         p, m = len(self.taus), len(self.alphas)
         score = np.full((k, p, m), -np.inf)
         worst = np.full((k, p, m), -np.inf)
-        dex = np.zeros((k, p, m))
+        dex = np.full((k, p, m), np.nan)          # NaN: not evaluated (outside tilt or torsion)
         poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
                           for t in self.taus], axis=1)                       # (K, p, 6)
         if pinned is not None:
@@ -370,7 +372,7 @@ def _window_max_circular(f, through, c, width, out, arg):
     run of ``through`` cells (feasible at one knot or the next), at most ``width`` cells
     away, on a circle of len(f) cells; arg[x] the maximising cell (-1 where none)."""
     m = f.size
-    w = min(width, (m - 1) // 2)
+    w = min(width, m // 2)
     for x in range(m):
         best = -np.inf
         bi = -1
@@ -403,12 +405,12 @@ def _bottleneck(score, passable, wa, wt):
                     nxt[j, i] = -np.inf
                     continue
                 best = -np.inf
-                for dj in range(-min(wt[k - 1], (p - 1) // 2), min(wt[k - 1], (p - 1) // 2) + 1):
+                for dj in range(-min(wt[k - 1], p // 2), min(wt[k - 1], p // 2) + 1):
                     jj = (j + dj) % p
                     if not (passable[k - 1, jj, i] or passable[k, jj, i]):
                         continue
                     for direction in (1, -1):
-                        for d in range(0, min(wa[k - 1], (m - 1) // 2) + 1):
+                        for d in range(0, min(wa[k - 1], m // 2) + 1):
                             ii = (i + direction * d) % m
                             if not (passable[k - 1, jj, ii] or passable[k, jj, ii]):
                                 break
@@ -562,10 +564,15 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
             seg = _solve_segment(res, lo, hi, extra)
             a_s, t_s = _to_samples(res, seg)
             worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
-            failing = np.flatnonzero(worst < 0)
-            if failing.size == 0 or round_ == settings.repair_rounds:
+            # Repairs bisect the knot intervals that fail, at the interval midpoints (which
+            # do not depend on how the path is sampled) or around a failing sample.
+            bad_mid = _failing_midpoints(res, seg)
+            around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
+            around = around[(around >= 0) & (around < len(seg.s) - 1)]
+            split = np.union1d(bad_mid, around)
+            if split.size == 0 or round_ == settings.repair_rounds:
                 break
-            extra = np.unique(np.concatenate([extra, res.s[lo + failing]]))
+            extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
         alpha[lo:hi], tau[lo:hi] = a_s, t_s
         segments.append(seg)
     poses = _sample_poses(res, 0, n, tau)
@@ -633,6 +640,22 @@ def _runs(mask):
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
+def _failing_midpoints(res: Resolver, seg: SegmentKnots) -> np.ndarray:
+    """Indices k of knot intervals whose midpoint fails with the interpolated choice."""
+    if len(seg.s) < 2:
+        return np.zeros(0, dtype=int)
+    mid_s = (seg.s[:-1] + seg.s[1:]) / 2
+    pos, rot = res.path.interpolate(res.s, mid_s, seg.lo, seg.hi)
+    tau = (seg.tau[:-1] + seg.tau[1:]) / 2
+    if seg.pinned is not None:
+        pins = (seg.pinned[:-1] + seg.pinned[1:]) / 2
+        tau = np.where(np.isnan(pins), tau, pins)
+    poses = res.path.platform_poses(pos, rot, tau if res.path.five_axis else None)
+    alpha = (seg.alpha[:-1] + seg.alpha[1:]) / 2
+    worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)[1][:, 0]
+    return np.flatnonzero(worst < 0)
+
+
 def _to_samples(res: Resolver, seg: SegmentKnots):
     s = res.s[seg.lo:seg.hi]
     if len(seg.s) == 1:
@@ -686,11 +709,19 @@ def search_rows(res: Resolver, rows) -> list[RowReport]:
     return out
 
 
+#: Dexterity below this for every evaluated state marks a singular crossing.
+SINGULAR_DEXTERITY = 1e-3
+
+
 def _singular_crossings(res: Resolver, segments) -> list[tuple[int, int]]:
-    """Row ranges where some knots of a segment have zero dexterity for every state."""
+    """Row ranges where knots of a segment have (practically) zero dexterity for every
+    state: a singular crossing no choice avoids."""
     out = []
     for seg in segments:
-        singular = seg.grid.dex.reshape(len(seg.s), -1).max(axis=1) <= 1e-9
+        dex = seg.grid.dex.reshape(len(seg.s), -1)
+        evaluated = ~np.isnan(dex).all(axis=1)
+        best = np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf)
+        singular = evaluated & (best < SINGULAR_DEXTERITY)
         for a, b in _runs(singular):
             s = res.s[seg.lo:seg.hi]
             inside = np.flatnonzero((s >= seg.s[a] - 1e-12) & (s <= seg.s[b - 1] + 1e-12))

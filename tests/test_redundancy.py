@@ -1,0 +1,198 @@
+import itertools
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmcam.frames import wrap_angle
+from pmcam.redundancy import ResolutionSettings, Resolver, _dp, resolve
+from pmcam.toolpath import Toolpath, read_toolpath
+
+SAMPLES = Path(__file__).parent.parent / "samples"
+PLANNED = ["helix_5axis.csv", "raster_5axis.csv", "circle_6axis.csv", "rapids_5axis.csv",
+           "crossing_5axis.csv", "helix_5axis.apt"]
+
+
+@pytest.fixture(scope="module")
+def resolutions():
+    from pmcam.machine import load_machine
+    machine = load_machine("seed")
+    return {name: resolve(machine, read_toolpath(SAMPLES / name, machine)) for name in PLANNED}
+
+
+def brute_force(score, weights, ca, cb):
+    kn, p, m = score.shape
+
+    def d(a, b, n):
+        x = abs(a - b) % n
+        return min(x, n - x)
+
+    best, arg = -np.inf, None
+    for states in itertools.product(range(p * m), repeat=kn):
+        js, iz = [s // m for s in states], [s % m for s in states]
+        v = sum(weights[k] * score[k, js[k], iz[k]] for k in range(kn))
+        v -= sum(ca[k] * d(iz[k], iz[k + 1], m) ** 2 + cb[k] * d(js[k], js[k + 1], p) ** 2
+                 for k in range(kn - 1))
+        if v > best:
+            best, arg = v, (iz, js)
+    return best, arg
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dp_finds_the_global_optimum_of_the_grid(seed):
+    rng = np.random.default_rng(seed)
+    score = rng.uniform(0, 1, (4, 2, 5))
+    weights, ca, cb = rng.uniform(0.5, 1, 4), rng.uniform(0, 0.3, 3), rng.uniform(0, 0.3, 3)
+    wide = np.full(3, 10, dtype=np.int64)
+    ia, it, found = _dp(score, np.ones_like(score, dtype=bool), weights, ca, cb, wide, wide)
+    best, (bi, bj) = brute_force(score, weights, ca, cb)
+    assert found
+    got = sum(weights[k] * score[k, it[k], ia[k]] for k in range(4)) - sum(
+        ca[k] * min(abs(ia[k] - ia[k + 1]) % 5, 5 - abs(ia[k] - ia[k + 1]) % 5) ** 2
+        + cb[k] * (it[k] != it[k + 1]) for k in range(3))
+    assert got == pytest.approx(best)
+
+
+def test_dp_wraps_alpha_across_the_seam():
+    m = 36
+    score = np.full((10, 1, m), -np.inf)
+    for k in range(10):                      # a feasible band drifting from cell 30 to cell 3
+        for c in range(4):
+            score[k, 0, (30 + k + c) % m] = 1.0
+    ia, _, found = _dp(score, np.isfinite(score), np.ones(10), np.full(9, 0.1), np.zeros(9),
+                       np.full(9, 2, dtype=np.int64), np.full(9, 2, dtype=np.int64))
+    assert found
+    steps = (np.diff(ia) + m // 2) % m - m // 2
+    assert np.all(np.abs(steps) <= 2) and ia[0] >= 30 and ia[-1] <= 10
+
+
+def test_dp_does_not_jump_between_disconnected_feasible_sets():
+    score = np.full((3, 1, 36), -np.inf)
+    score[0, 0, 0:4] = score[1, 0, 0:4] = 1.0
+    score[2, 0, 18:22] = 1.0                  # the next knot is only feasible on the far side
+    w = np.full(2, 30, dtype=np.int64)
+    _, _, found = _dp(score, np.isfinite(score), np.ones(3), np.zeros(2), np.zeros(2), w, w)
+    assert not found
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_samples_plan_feasibly_at_every_sample(resolutions, name):
+    r = resolutions[name]
+    assert r.ok and r.infeasible == []
+    assert np.all(r.worst >= 0)
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_optimum_beats_both_baselines(resolutions, name):
+    c = resolutions[name].comparison
+    assert c["chosen"]["objective"] is not None
+    for baseline in ("greedy", "fixed_alpha"):
+        other = c[baseline]["objective"]
+        assert other is None or c["chosen"]["objective"] >= other - 1e-9
+
+
+# The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
+# choice can make; the planner keeps 86 % of it (the closing note reports the figure).
+MIN_SHARE = {"helix_5axis.csv": 0.85}
+
+
+@pytest.mark.parametrize("name", PLANNED)
+def test_smooth_choice_keeps_dexterity_with_a_third_of_the_travel(resolutions, name):
+    c = resolutions[name].comparison
+    chosen, greedy = c["chosen"], c["greedy"]
+    assert chosen["min_dexterity"] >= MIN_SHARE.get(name, 0.90) * greedy["min_dexterity"]
+    travel = chosen["travel_L6"] + chosen["travel_L7"]
+    assert travel <= (greedy["travel_L6"] + greedy["travel_L7"]) / 3
+    assert chosen["max_dalpha_ds_deg"] < greedy["max_dalpha_ds_deg"] / 10
+
+
+def midpoints(tp: Toolpath) -> Toolpath:
+    """The same path with a sample inserted halfway along every step (geodesic for axes)."""
+    n = len(tp)
+    pos = np.empty((2 * n - 1, 3))
+    pos[0::2] = tp.positions
+    pos[1::2] = (tp.positions[:-1] + tp.positions[1:]) / 2
+    axes = np.empty((2 * n - 1, 3))
+    axes[0::2] = tp.axes
+    mid = tp.axes[:-1] + tp.axes[1:]
+    axes[1::2] = mid / np.linalg.norm(mid, axis=1)[:, None]
+    rapid = np.zeros(2 * n - 1, dtype=bool)
+    rapid[0::2] = tp.rapid
+    feed = np.repeat(tp.feed, 2)[:-1]
+    return replace(tp, positions=pos, axes=axes, rapid=rapid, feed=feed, lines=np.arange(2 * n - 1))
+
+
+@pytest.mark.parametrize("name", ["raster_5axis.csv", "helix_5axis.csv"])
+def test_resampling_the_same_path_does_not_change_the_answer(seed, name):
+    tp = read_toolpath(SAMPLES / name, seed)
+    a = resolve(seed, tp, compare=False)
+    b = resolve(seed, midpoints(tp), compare=False)
+    np.testing.assert_allclose(b.s[0::2], a.s, atol=1e-12)
+    for sa, sb in zip(a.segments, b.segments):
+        np.testing.assert_allclose(sb.s, sa.s, atol=1e-12)
+        np.testing.assert_allclose(sb.alpha, sa.alpha, atol=1e-9)
+        np.testing.assert_allclose(sb.tau, sa.tau, atol=1e-9)
+    np.testing.assert_allclose(wrap_angle(b.alpha[0::2] - a.alpha), 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["rapids_5axis.csv", "crossing_5axis.csv"])
+def test_resampling_moves_a_repaired_answer_by_at_most_one_grid_cell(seed, name):
+    """Where a finer sampling finds a failing spot between the coarse samples, the repair
+    bisects that knot interval; the answer then moves by no more than one grid cell."""
+    tp = read_toolpath(SAMPLES / name, seed)
+    a = resolve(seed, tp, compare=False)
+    b = resolve(seed, midpoints(tp), compare=False)
+    assert a.ok and b.ok
+    cell = np.radians(5.0) + 1e-9
+    assert np.max(np.abs(wrap_angle(b.alpha[0::2] - a.alpha))) <= cell
+    assert np.max(np.abs(wrap_angle(b.tau[0::2] - a.tau))) <= cell
+
+
+def test_alpha_winds_continuously_along_the_helix(resolutions, seed):
+    r = resolutions["helix_5axis.csv"]
+    assert np.max(np.abs(np.diff(r.alpha))) < np.radians(10)
+    assert np.ptp(r.alpha) > np.radians(90)
+
+
+def test_rapids_start_new_segments(resolutions):
+    r = resolutions["rapids_5axis.csv"]
+    assert [(s.lo, s.hi) for s in r.segments] == [(0, 41), (41, 82), (82, 123)]
+
+
+def test_untwisted_crossing_is_refused_with_rows(seed):
+    r = resolve(seed, read_toolpath(SAMPLES / "crossing_6axis.csv", seed), compare=False)
+    assert not r.ok
+    assert {x.row for x in r.infeasible} == set(range(201))
+    assert all(not x.feasible and x.violations for x in r.infeasible)
+
+
+def test_a_zero_dexterity_crossing_is_located(seed):
+    """Six-axis: level, centred and untwisted in the middle; no choice avoids it."""
+    t = np.linspace(-1, 1, 81)
+    positions = np.column_stack([0.1 * t, np.zeros_like(t), np.full_like(t, 2.0)])
+    euler = np.column_stack([np.zeros_like(t), np.radians(30 * np.abs(t)), np.zeros_like(t)])
+    euler[t < 0, 0], euler[t < 0, 2] = np.pi, -np.pi       # azimuth flips, torsion stays 0
+    n = len(t)
+    tp = Toolpath("synthetic", positions, None, euler, None, np.full(n, np.nan), np.zeros(n, bool), np.arange(n))
+    r = resolve(seed, tp, compare=False)
+    assert not r.ok
+    assert len(r.singular_crossings) == 1
+    first, last = r.singular_crossings[0]
+    assert first <= 40 <= last and last - first < 10
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError, match="unknown objective 'speed'"):
+        ResolutionSettings(objective="speed")
+    with pytest.raises(ValueError, match="alpha_step_deg must divide 360"):
+        ResolutionSettings(alpha_step_deg=7.0)
+
+
+@pytest.mark.parametrize("objective", ["kappa_v", "kappa_w", "sigma_min_ja"])
+def test_other_objectives_plan_the_raster(seed, objective):
+    tp = read_toolpath(SAMPLES / "raster_5axis.csv", seed)
+    r = resolve(seed, tp, ResolutionSettings(objective=objective), compare=False)
+    assert r.ok
+    measure = {"kappa_v": r.kappa_v, "kappa_w": r.kappa_w, "sigma_min_ja": r.sigma_min_ja}[objective]
+    np.testing.assert_array_equal(r.dex, measure)
