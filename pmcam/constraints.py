@@ -136,11 +136,9 @@ class ConstraintValues:
 
     @property
     def worst_free(self) -> np.ndarray:
-        """(n,) smallest normalised margin of the alpha-free constraints. Without a real
-        solution it is below -1 and ranks poses by how far they miss."""
-        norm = self._normalise(self.free, ALPHA_FREE)
-        reach = norm[:, :4].min(axis=1)            # the four real_* constraints come first
-        return np.where(reach >= 0, norm.min(axis=1), np.minimum(reach, -1.0) + reach)
+        """(n,) smallest normalised margin of the alpha-free constraints (see
+        :func:`worst_free_margin`)."""
+        return worst_free_margin(self._normalise(self.free, ALPHA_FREE))
 
     @property
     def worst(self) -> np.ndarray:
@@ -174,19 +172,27 @@ class ConstraintValues:
         return out
 
 
-def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
-    """Every constraint of ``poses`` (n, 6; length unit, rad) at ``alphas`` ((m,) or
-    (n, m), rad) on ``machine``."""
+def worst_free_margin(norm: np.ndarray) -> np.ndarray:
+    """(n,) smallest of normalised alpha-free margins (n, len(ALPHA_FREE)). Without a real
+    solution it is below -1 and ranks poses by how far they miss."""
+    reach = norm[:, :4].min(axis=1)            # the four real_* constraints come first
+    return np.where(reach >= 0, norm.min(axis=1), np.minimum(reach, -1.0) + reach)
+
+
+def alpha_free_values(machine: Machine, poses, platform=None) -> np.ndarray:
+    """Values (n, len(ALPHA_FREE)) of the constraints that do not depend on alpha, without
+    any dexterity work beyond J_theta's diagonal: a cheap first filter of poses."""
     g = machine.geometry
     poses = np.asarray(poses, dtype=float)
-    solution = inverse_kinematics(g, poses, alphas)
-    platform = solution.platform
-    n, m = solution.alphas.shape
-    real = platform.real
-    dex = dexterity_indices(g, poses, solution.alphas)
+    if platform is None:
+        from .kinematics import platform_geometry
+        platform = platform_geometry(g, poses)
     fixed = platform.fixed_actuators
     links = platform.fixed_links
-    z_axis = platform.rotation[:, :, 2]                                   # (n, 3)
+    z_axis = platform.rotation[:, :, 2]
+    from .kinematics import jacobian_theta_diagonal
+    d = jacobian_theta_diagonal(platform)
+    real = platform.real
     with np.errstate(invalid="ignore"):
         length = np.linalg.norm(links, axis=-1)
         base_angle = np.degrees(np.arccos(np.clip(links[..., 2] / length, -1, 1)))
@@ -199,9 +205,36 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
         np.abs(z6),                                                        # real_L6L7
         np.repeat(fixed, 2, axis=1),                                       # strokes L1..L5
         base_angle, base6, plat_angle,                                     # passive (limb6 platform is alpha-dependent)
-        dex.det_jtheta5[:, 0], dex.sigma_min_jtheta[:, 0],
+        np.abs(np.prod(d[:, :5], axis=1)), np.min(np.abs(d), axis=1),      # det_jtheta5, sigma_min_jtheta
         np.degrees(poses[:, 4]), np.degrees(np.abs(torsion(poses[:, 3], poses[:, 5]))),
     ])
+    needs_real = [j for j, k in enumerate(ALPHA_FREE)
+                  if not CONSTRAINTS[k].name.startswith("real_")
+                  and CONSTRAINTS[k].name not in ("tilt", "torsion")]
+    free[np.ix_(~real, needs_real)] = np.nan
+    return free
+
+
+def normalised_free(machine: Machine, free: np.ndarray) -> np.ndarray:
+    """Normalised margins (n, len(ALPHA_FREE)) of alpha-free values; -inf where undefined."""
+    limits, scales = constraint_limits(machine)
+    index = list(ALPHA_FREE)
+    out = _SIGN[index] * (limits[index] - free) / scales[index]
+    return np.where(np.isnan(out), -np.inf, out)
+
+
+def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
+    """Every constraint of ``poses`` (n, 6; length unit, rad) at ``alphas`` ((m,) or
+    (n, m), rad) on ``machine``."""
+    g = machine.geometry
+    poses = np.asarray(poses, dtype=float)
+    solution = inverse_kinematics(g, poses, alphas)
+    platform = solution.platform
+    real = platform.real
+    dex = dexterity_indices(g, poses, solution.alphas)
+    free = alpha_free_values(machine, poses, platform)
+    z_axis = platform.rotation[:, :, 2]
+    z6 = platform.joints[:, 5, 2]
     # n_6 . z' / c with n_6 = (-rho cos alpha, -rho sin alpha, Z_N6)
     rho = platform.rho[:, None]
     along = (z6 * z_axis[:, 2])[:, None] - rho * (np.cos(solution.alphas) * z_axis[:, 0, None]
@@ -210,10 +243,6 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
         plat6 = np.degrees(np.arccos(np.clip(along / g.c, -1, 1)))
     dependent = np.stack([solution.L6, solution.L6, solution.L7, solution.L7, plat6,
                           dex.sigma_min_ja, dex.kappa_v, dex.kappa_w], axis=0)
-    needs_real = [j for j, k in enumerate(ALPHA_FREE)
-                  if not CONSTRAINTS[k].name.startswith("real_")
-                  and CONSTRAINTS[k].name not in ("tilt", "torsion")]
-    free[np.ix_(~real, needs_real)] = np.nan
     dependent[:, ~real] = np.nan
     limits, scales = constraint_limits(machine)
     return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex)

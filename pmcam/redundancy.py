@@ -44,7 +44,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
-from .constraints import evaluate_constraints
+from .constraints import (alpha_free_values, evaluate_constraints, normalised_free,
+                          worst_free_margin)
 from .dexterity import DEXTERITY_MEASURES
 from .frames import axis_to_tilt_azimuth, transforms_to_poses, wrap_angle, zyz_to_matrix
 from .kinematics import inverse_kinematics
@@ -174,6 +175,15 @@ def untwisted_frames(axes):
 
 # --- scores on the grid ----------------------------------------------------------------
 
+def worst_of_free(machine: Machine, poses: np.ndarray, chunk: int = 65536) -> np.ndarray:
+    """(N,) worst normalised margin of the alpha-free constraints of poses (N, 6)."""
+    out = np.empty(poses.shape[0])
+    for a in range(0, poses.shape[0], chunk):
+        out[a:a + chunk] = worst_free_margin(
+            normalised_free(machine, alpha_free_values(machine, poses[a:a + chunk])))
+    return out
+
+
 def evaluate_states(machine: Machine, poses: np.ndarray, alphas, objective: str,
                     chunk: int = 4096):
     """Dexterity and worst normalised margin of poses (N, 6) at alphas ((m,) or (N, m)).
@@ -244,12 +254,11 @@ class Resolver:
         return knots
 
     def grid(self, positions, rotations, pinned=None) -> StateGrid:
-        """Evaluate knots (K) on the state grid."""
+        """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
+        are ruled out first, then those failing an alpha-free constraint (no dexterity work
+        for them: a misplaced part costs little); only the rest are evaluated in full."""
         k = len(positions)
         p, m = len(self.taus), len(self.alphas)
-        score = np.full((k, p, m), -np.inf)
-        worst = np.full((k, p, m), -np.inf)
-        dex = np.full((k, p, m), np.nan)          # NaN: not evaluated (outside tilt or torsion)
         poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
                           for t in self.taus], axis=1)                       # (K, p, 6)
         if pinned is not None:
@@ -261,12 +270,20 @@ class Resolver:
         tors_ok = np.abs(wrap_angle(poses[..., 3] + poses[..., 5])) <= self.machine.torsion_max + 1e-12
         keep = tilt_ok & tors_ok
         if not keep.any():
-            keep[:, len(self.taus) // 2] = True      # evaluate something, so reports have values
+            keep[:, p // 2] = True           # evaluate something, so reports have values
         kk, jj = np.nonzero(keep)
+        free_worst = np.full((k, p), -np.inf)
+        free_worst[kk, jj] = worst_of_free(self.machine, poses[kk, jj])
+        worst = np.repeat(free_worst[:, :, None], m, axis=2).astype(np.float32)
+        dex = np.full((k, p, m), np.nan, dtype=np.float32)   # NaN: not evaluated
+        full = free_worst >= 0
+        if not full.any():                   # nothing to evaluate in full: report the nearest
+            full = keep & (free_worst == free_worst[keep].max())
+        kk, jj = np.nonzero(full)
         d, w = evaluate_states(self.machine, poses[kk, jj], self.alphas, self.settings.objective)
         dex[kk, jj] = d
         worst[kk, jj] = w
-        score[kk, jj] = np.where(w >= 0, d, -np.inf)
+        score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
         return StateGrid(self.alphas, self.taus, score, worst, dex)
 
     def floor(self, score) -> float:
@@ -570,7 +587,8 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
             around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
             around = around[(around >= 0) & (around < len(seg.s) - 1)]
             split = np.union1d(bad_mid, around)
-            if split.size == 0 or round_ == settings.repair_rounds:
+            hopeless = not np.isfinite(seg.grid.score).any(axis=(1, 2)).all()
+            if split.size == 0 or hopeless or round_ == settings.repair_rounds:
                 break
             extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
         alpha[lo:hi], tau[lo:hi] = a_s, t_s

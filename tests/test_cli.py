@@ -1,0 +1,132 @@
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from pmcam_cli.main import cli
+
+SAMPLES = Path(__file__).parent.parent / "samples"
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_check_feasible_sample_exits_0(tmp_path):
+    out = tmp_path / "report.json"
+    result = run("check", SAMPLES / "raster_5axis.csv", "--json", out)
+    assert result.exit_code == 0, result.output
+    assert "427 poses (five-axis) on machine seed: 427 feasible, 0 infeasible" in result.output
+    report = json.loads(out.read_text())
+    assert report["poses"] == report["feasible"] == 427 and report["rows"] == []
+    assert report["machine"] == "seed" and report["toolpath"].endswith("raster_5axis.csv")
+
+
+def test_check_refuses_with_rows_constraints_and_json(tmp_path):
+    out = tmp_path / "report.json"
+    result = run("check", SAMPLES / "crossing_6axis.csv", "--json", out)
+    assert result.exit_code == 1
+    assert "0 feasible, 201 infeasible" in result.output
+    assert "binding constraint" in result.output
+    report = json.loads(out.read_text())
+    assert len(report["rows"]) == 201
+    row = report["rows"][0]
+    assert set(row) == {"row", "line", "feasible", "alpha_deg", "torsion_deg", "kappa_v", "kappa_w", "violations"}
+    assert row["row"] == 1 and row["line"] == 3 and row["feasible"] is False
+    assert row["violations"] and set(row["violations"][0]) == {"constraint", "value", "limit"}
+
+
+def test_check_all_rows_reports_every_row(tmp_path):
+    out = tmp_path / "report.json"
+    assert run("check", SAMPLES / "rapids_5axis.csv", "--json", out, "--all-rows").exit_code == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows) == 123 and all(r["feasible"] and r["violations"] == [] for r in rows)
+    assert all(r["kappa_v"] >= 0.1 and r["kappa_w"] >= 0.1 for r in rows)
+
+
+def test_plan_reports_the_comparison_and_writes_json_and_map(tmp_path):
+    out, png = tmp_path / "plan.json", tmp_path / "map.png"
+    result = run("plan", SAMPLES / "circle_6axis.csv", "--json", out, "--map", png)
+    assert result.exit_code == 0, result.output
+    assert "per-pose greedy" in result.output and "fixed alpha" in result.output
+    report = json.loads(out.read_text())
+    assert set(report["comparison"]) == {"chosen", "greedy", "fixed_alpha"}
+    assert report["feasible"] is True
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_refusal_exits_1_and_names_rows(tmp_path):
+    result = run("plan", SAMPLES / "crossing_6axis.csv")
+    assert result.exit_code == 1
+    assert "infeasible rows:" in result.output
+    assert "pmcam: refused: 201 of 201 poses cannot be made feasible; nothing was planned" in result.output
+
+
+@pytest.mark.parametrize("content, message", [
+    ("x,y,z,i,j,k\n1,2,oops,0,0,1\n", "bad.csv:2:5: 'oops' is not a number (column z)"),
+    ("x,y\n", "bad.csv:1: missing column 'z'"),
+    ("", "bad.csv: empty toolpath: no header row and no data"),
+], ids=["not-a-number", "missing-column", "empty"])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, content, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    for command in ("check", "plan"):
+        result = run(command, path)
+        assert result.exit_code == 2
+        lines = [l for l in result.output.splitlines() if l.strip()]
+        assert lines == [f"pmcam: error: {tmp_path}/{message}"]
+
+
+def test_bad_machine_file_names_the_key(tmp_path):
+    machine = tmp_path / "m.toml"
+    machine.write_text("[geometry]\nR = -1\n")
+    result = run("check", SAMPLES / "raster_5axis.csv", "-m", machine)
+    assert result.exit_code == 2
+    assert result.output.strip() == f"pmcam: error: {machine}: geometry.R: must be positive, got -1"
+
+
+@pytest.mark.parametrize("args", [["--work-offset", "1,2"], ["--units", "furlong"], ["--smoothness", "-1"]],
+                         ids=["offset", "units", "smoothness"])
+def test_bad_options_exit_2(args):
+    assert run("check", SAMPLES / "raster_5axis.csv", *args).exit_code == 2
+
+
+def test_missing_toolpath_exit_2(tmp_path):
+    result = run("check", tmp_path / "absent.csv")
+    assert result.exit_code == 2
+    assert "cannot read toolpath" in result.output
+
+
+def test_work_offset_and_units_place_the_part(tmp_path):
+    """The raster written in cm relative to a workpiece origin at z = 2 mm: with --units cm
+    and --work-offset 0,0,2 it is the same path; without the offset it sits 2 mm too low."""
+    src = (SAMPLES / "raster_5axis.csv").read_text().splitlines()
+    rows = [src[1]]
+    for line in src[2:]:
+        v = [float(x) for x in line.split(",")]
+        rows.append(",".join(f"{x:.7f}" for x in [v[0] / 10, v[1] / 10, (v[2] - 2.0) / 10, *v[3:]]))
+    path = tmp_path / "cm.csv"
+    path.write_text("\n".join(rows) + "\n")
+    placed = run("check", path, "--units", "cm", "--work-offset", "0,0,2.0")
+    assert placed.exit_code == 0, placed.output
+    assert "427 feasible, 0 infeasible" in placed.output
+    unplaced = run("check", path, "--units", "cm")
+    assert unplaced.exit_code == 1
+    assert "0 feasible, 427 infeasible" in unplaced.output
+
+
+def test_json_is_not_left_behind_on_failure(tmp_path):
+    out = tmp_path / "report.json"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,z,i,j,k\n1,2,x,0,0,1\n")
+    assert run("check", bad, "--json", out).exit_code == 2
+    assert not out.exists() and list(tmp_path.iterdir()) == [bad]
+
+
+def test_warnings_of_apt_reach_stderr():
+    result = CliRunner(mix_stderr=False).invoke(cli, ["check", str(SAMPLES / "helix_5axis.apt")]) \
+        if "mix_stderr" in CliRunner.__init__.__code__.co_varnames else \
+        CliRunner().invoke(cli, ["check", str(SAMPLES / "helix_5axis.apt")])
+    assert result.exit_code == 0
+    assert "skipped APT word PARTNO" in (result.stderr if hasattr(result, "stderr") else result.output)
