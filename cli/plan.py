@@ -50,10 +50,12 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
                    + (" and torsion" if path.five_axis else "") + "; no choice avoids it")
     if not resolution.ok:
         click.echo("infeasible rows:")
-        for line in format_ranges(row_ranges(report["rows"])):
+        for line in format_ranges(row_ranges(report["rows"], include_feasible=True)):
             click.echo(line)
-        raise RefusedError(f"{len(report['rows'])} of {report['poses']} poses cannot be made feasible; "
-                           "nothing was planned")
+        alone = sum(r["feasible"] for r in report["rows"])
+        raise RefusedError(f"{len(report['rows'])} of {report['poses']} poses cannot be made feasible"
+                           + (f" ({alone} of them are feasible alone, but no continuous choice "
+                              "reaches them)" if alone else "") + "; nothing was planned")
     click.echo(f"minimum dexterity {report['min_dexterity']:.3f} at row {report['min_dexterity_row']}")
     click.echo("pmcam plan: time parameterisation and the MCAP log are not implemented yet: no log written",
                err=True)

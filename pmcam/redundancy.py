@@ -314,7 +314,6 @@ class Resolver:
         if not found and floor > 0:      # the floor disconnects the path: drop it here
             ia, it, found = _dp(grid.score, passable, weights, a * da * da, b * dt * dt, wa, wa)
             floor = 0.0
-        self.last_found = found
         alpha = np.unwrap(self.alphas[ia])
         tau = np.unwrap(self.taus[it]) if len(self.taus) > 1 else np.zeros(len(ia))
         return alpha, tau, weights, floor

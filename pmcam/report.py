@@ -93,13 +93,21 @@ def check_report(machine: Machine, toolpath: Toolpath, resolver: Resolver,
     }
 
 
-def row_ranges(entries: list[dict]) -> list[dict]:
-    """Group consecutive infeasible rows with the same binding constraint."""
+#: The binding "constraint" of a row that is feasible on its own but that no continuous
+#: choice along the path reaches (its feasible centre-limb angles are cut off from its
+#: neighbours').
+DISCONNECTED = "no continuous choice"
+
+
+def row_ranges(entries: list[dict], include_feasible: bool = False) -> list[dict]:
+    """Group consecutive rows with the same binding constraint: the infeasible rows, and
+    with ``include_feasible`` also rows the plan could not reach continuously."""
     out = []
     for e in entries:
-        if e["feasible"]:
+        if e["feasible"] and not include_feasible:
             continue
-        binding = e["violations"][0] if e["violations"] else {"constraint": "?", "value": None, "limit": None}
+        binding = (e["violations"][0] if e["violations"] else
+                   {"constraint": DISCONNECTED if e["feasible"] else "?", "value": None, "limit": None})
         margin = (None if binding["value"] is None or binding["limit"] is None
                   else abs(binding["value"] - binding["limit"]))
         if out and out[-1]["last_row"] == e["row"] - 1 and out[-1]["constraint"] == binding["constraint"]:

@@ -196,3 +196,35 @@ def test_other_objectives_plan_the_raster(seed, objective):
     assert r.ok
     measure = {"kappa_v": r.kappa_v, "kappa_w": r.kappa_w, "sigma_min_ja": r.sigma_min_ja}[objective]
     np.testing.assert_array_equal(r.dex, measure)
+
+
+def test_a_torsion_sign_change_is_refused_in_the_band_only(seed):
+    """Six-axis: torsion from -45 to +45 deg at tilt 40; only the rows around torsion 0
+    fail, each on a dexterity constraint."""
+    from pmcam.report import plan_report, row_ranges
+    t = np.linspace(0, 1, 41)
+    tau = np.radians(-45 + 90 * t)
+    euler = np.column_stack([np.zeros_like(t), np.full_like(t, np.radians(40)), tau])
+    positions = np.column_stack([np.zeros_like(t), np.zeros_like(t), np.full_like(t, 2.0)])
+    n = len(t)
+    tp = Toolpath("band", positions, None, euler, None, np.full(n, np.nan), np.zeros(n, bool), np.arange(n) + 2)
+    report = plan_report(seed, tp, resolve(seed, tp))
+    assert report["feasible"] is False
+    groups = row_ranges(report["rows"], include_feasible=True)
+    assert {g["constraint"] for g in groups} <= {"kappa_v", "kappa_w", "sigma_min_ja"}
+    bad = sorted(r["row"] for r in report["rows"])
+    assert 1 < bad[0] and bad[-1] < 41
+    assert all(abs(-45 + 90 * (row - 1) / 40) < 30 for row in bad)
+
+
+def test_a_row_feasible_alone_but_unreached_is_labelled():
+    from pmcam.report import DISCONNECTED, row_ranges
+    entries = [{"row": 5, "line": 6, "feasible": True, "violations": []},
+               {"row": 6, "line": 7, "feasible": True, "violations": []},
+               {"row": 9, "line": 10, "feasible": False,
+                "violations": [{"constraint": "kappa_v", "value": 0.05, "limit": 0.1}]}]
+    groups = row_ranges(entries, include_feasible=True)
+    assert [(g["first_row"], g["last_row"], g["constraint"]) for g in groups] == [
+        (5, 6, DISCONNECTED), (9, 9, "kappa_v")]
+    assert groups[1]["worst_by"] == pytest.approx(0.05)
+    assert [g["first_row"] for g in row_ranges(entries)] == [9]
