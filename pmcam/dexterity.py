@@ -24,6 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .kinematics import (
     PlatformGeometry, as_alpha_grid, forward_jacobian, inverse_kinematics,
@@ -183,7 +184,7 @@ def _sym3_extreme_eigenvalues(a00, a11, a22, a01, a02, a12):
     phi = np.arccos(r) / 3.0
     lam_max = q + 2.0 * p * np.cos(phi)
     lam_min = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
-    return lam_min, lam_max, np.abs(r) > 1.0 - 1e-4
+    return lam_min, lam_max, np.abs(r) > 1.0 - 1e-6
 
 
 def _kappa(f: _PoseFactors, block: int, cos, sin, s, gq):
@@ -227,13 +228,7 @@ def _sigma_min_ja(f: _PoseFactors, cos, sin):
          for i in range(6)]
     c2 = [ci * ci for ci in c]
     lam = [f.lam[:, i, None] for i in range(6)]
-    t, step = _smallest_secular_root(c2, lam, np.zeros_like(cos), iterations=4)
-    unsettled = step > 1e-15 * lam[4]
-    if unsettled.any():
-        rows, cols = np.nonzero(unsettled)
-        t[rows, cols], _ = _smallest_secular_root(
-            [ci[rows, cols] for ci in c2], [li[rows, 0] for li in lam], t[rows, cols],
-            iterations=40)
+    t = _smallest_secular_roots(np.stack(c2), f.lam)
     smin = np.sqrt(np.clip(t, 0.0, None))
     c_norm2 = sum(c2)
     upper = lam[0] + c_norm2
@@ -258,31 +253,43 @@ def _sigma_min_ja(f: _PoseFactors, cos, sin):
     return smin, singular
 
 
-def _smallest_secular_root(c2, lam, t, iterations):
-    """Iterate the middle-way model for the smallest root t of
-    ``1 - c_5^2 / t + sum_{i<5} c_i^2 / (lam_i - t) = 0`` on (0, lam_4], from ``t``.
-    Returns t and the size of the last step."""
-    d2 = lam[4]
-    step = np.zeros_like(t)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        for _ in range(iterations):
-            psi = np.zeros_like(t)
-            dpsi = np.zeros_like(t)
-            for i in range(5):
-                inv = 1.0 / (lam[i] - t)
-                term = c2[i] * inv
-                psi += term
-                dpsi += term * inv
-            gap = d2 - t
-            bw = dpsi * gap * gap
-            a1 = 1.0 + psi - bw / gap
-            bq = a1 * d2 + c2[5] + bw
-            disc = np.sqrt(np.clip(bq * bq - 4.0 * a1 * c2[5] * d2, 0.0, None))
-            t_new = 2.0 * c2[5] * d2 / (bq + disc)
-            t_new = np.where(np.isfinite(t_new), np.clip(t_new, 0.0, d2), t)
-            step = np.abs(t_new - t)
-            t = t_new
-    return t, step
+@njit(cache=True, nogil=True)
+def _smallest_secular_roots(c2, lam):
+    """Smallest root t in [0, lam_4] of ``1 - c_5^2 / t + sum_{i<5} c_i^2 / (lam_i - t) = 0``
+    for every pair: c2 (6, k, m) squared coordinates, lam (k, 6) eigenvalues (descending,
+    lam_5 = 0). Each pair iterates the middle-way model from t = 0 until its step is below
+    1e-12 t (at most 50 steps)."""
+    _, k, m = c2.shape
+    out = np.empty((k, m))
+    for a in range(k):
+        d2 = lam[a, 4]
+        for b in range(m):
+            c5 = c2[5, a, b]
+            t = 0.0
+            if c5 > 0.0 and d2 > 0.0:
+                for _ in range(50):
+                    psi = 0.0
+                    dpsi = 0.0
+                    for i in range(5):
+                        inv = 1.0 / (lam[a, i] - t)
+                        term = c2[i, a, b] * inv
+                        psi += term
+                        dpsi += term * inv
+                    gap = d2 - t
+                    bw = dpsi * gap * gap
+                    a1 = 1.0 + psi - bw / gap
+                    bq = a1 * d2 + c5 + bw
+                    disc = bq * bq - 4.0 * a1 * c5 * d2
+                    t_new = 2.0 * c5 * d2 / (bq + np.sqrt(max(disc, 0.0)))
+                    if not np.isfinite(t_new):
+                        break
+                    t_new = min(max(t_new, 0.0), d2)
+                    step = abs(t_new - t)
+                    t = t_new
+                    if step <= 1e-12 * t:
+                        break
+            out[a, b] = t
+    return out
 
 
 def _indices_block(geometry: Geometry, poses, alphas) -> tuple[np.ndarray, ...]:
