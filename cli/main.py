@@ -11,7 +11,7 @@ import click
 
 from pmcam import __version__
 
-COMMANDS = {"check": "pmcam_cli.check", "plan": "pmcam_cli.plan"}
+COMMANDS = {"check": "pmcam_cli.check", "plan": "pmcam_cli.plan", "workspace": "pmcam_cli.workspace"}
 
 
 class LazyGroup(click.Group):

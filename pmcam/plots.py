@@ -38,3 +38,55 @@ def performance_map(resolution, toolpath, path) -> None:
     with atomic_output(path, "wb") as handle:
         fig.savefig(handle, format="png")
     plt.close(fig)
+
+
+def dexterity_maps(maps, path) -> None:
+    """The paper's Figure 3: max kappa_v and max kappa_w over x, y, one row per height."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(maps), 2, figsize=(10, 4.2 * len(maps)), dpi=100, squeeze=False)
+    for row, dmap in zip(axes, maps):
+        for ax, name in zip(row, ("kappa_v", "kappa_w")):
+            data = getattr(dmap, name)
+            image = ax.pcolormesh(dmap.x, dmap.y, data, shading="nearest", cmap="viridis", vmin=0.0)
+            ax.set_aspect("equal")
+            ax.set_title(f"max {name} over orientation and alpha, z = {dmap.z:g}")
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+            fig.colorbar(image, ax=ax)
+    fig.tight_layout()
+    with atomic_output(path, "wb") as handle:
+        fig.savefig(handle, format="png")
+    plt.close(fig)
+
+
+def workspace_3d(result, path) -> None:
+    """The paper's Figure 4: position cells with a feasible orientation, adaptive alpha in
+    colour by the share of feasible orientations, fixed-alpha cells outlined."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    share = result.adaptive.mean(axis=1)
+    keep = share > 0
+    fig = plt.figure(figsize=(8, 7), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    pts = result.positions[keep]
+    sc = ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=share[keep], cmap="viridis", s=18, vmin=0)
+    fixed = result.fixed.any(axis=1)
+    if fixed.any():
+        f = result.positions[fixed]
+        ax.scatter(f[:, 0], f[:, 1], f[:, 2], facecolors="none", edgecolors="red", s=40, lw=0.6,
+                   label=f"fixed alpha {result.fixed_alpha_deg:.0f} deg")
+        ax.legend(loc="upper left")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.set_title("feasible workspace (adaptive centre limb); colour: share of orientations")
+    fig.colorbar(sc, ax=ax, shrink=0.6, label="share of sampled orientations feasible")
+    fig.tight_layout()
+    with atomic_output(path, "wb") as handle:
+        fig.savefig(handle, format="png")
+    plt.close(fig)

@@ -40,6 +40,14 @@ def atomic_output(path: str | os.PathLike, mode: str = "w"):
         raise
 
 
+def write_csv(path, header: list[str], columns: list[np.ndarray], formats: list[str] | None = None) -> None:
+    """Columns (each (n,)) as CSV with a header row, written atomically."""
+    formats = formats or ["%.10g"] * len(columns)
+    with atomic_output(path) as handle:
+        handle.write(",".join(header) + "\n")
+        np.savetxt(handle, np.column_stack(columns), delimiter=",", fmt=formats)
+
+
 def write_json(path, data) -> None:
     with atomic_output(path) as handle:
         json.dump(data, handle, indent=2, allow_nan=False)
