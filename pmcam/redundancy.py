@@ -27,7 +27,10 @@ optimum over that grid exactly, with transitions of at most ``max_cells_per_knot
 alpha and of tau between knots, and only through a contiguous run of feasible cells (a
 continuous choice must pass through feasible states; a jump between disconnected
 feasible sets would leave the workspace between knots), separably in alpha then tau;
-coordinate ascent on the knots then refines it continuously. The knot solution is interpolated to every sample and to every knot-interval midpoint and
+coordinate ascent on the knots then refines it continuously. Between knots alpha and tau
+follow a clamped cubic B-spline of the knot values (C2, no overshoot; see
+:func:`knot_curves`); that curve is evaluated at every sample and every knot-interval
+midpoint and
 verified there; an interval that fails is bisected (a new knot at its midpoint, a
 position that does not depend on the sampling) and the segment is solved again.
 
@@ -68,7 +71,7 @@ class ResolutionSettings:
     dexterity_floor: float = 0.9     # of the best achievable minimum along each segment
     max_cells_per_knot: int = 4      # grid cells alpha (and tau) may move between knots
     refine_rounds: int = 4
-    repair_rounds: int = 3
+    repair_rounds: int = 8
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -663,24 +666,36 @@ def _failing_midpoints(res: Resolver, seg: SegmentKnots) -> np.ndarray:
         return np.zeros(0, dtype=int)
     mid_s = (seg.s[:-1] + seg.s[1:]) / 2
     pos, rot = res.path.interpolate(res.s, mid_s, seg.lo, seg.hi)
-    tau = (seg.tau[:-1] + seg.tau[1:]) / 2
+    alpha, tau = knot_curves(seg, mid_s)
     if seg.pinned is not None:
         pins = (seg.pinned[:-1] + seg.pinned[1:]) / 2
         tau = np.where(np.isnan(pins), tau, pins)
     poses = res.path.platform_poses(pos, rot, tau if res.path.five_axis else None)
-    alpha = (seg.alpha[:-1] + seg.alpha[1:]) / 2
     worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)[1][:, 0]
     return np.flatnonzero(worst < 0)
 
 
+def knot_curves(seg: SegmentKnots, s):
+    """alpha(s) and tau(s) between knots, evaluated at path parameters s (clamped to the
+    segment): a clamped cubic B-spline with the knot values as control points. It is C2
+    (the centre-limb sliders get bounded jerk along the path), starts and ends at the end
+    knots' values and, unlike an interpolating spline, never leaves the range of four
+    neighbouring knots, so it cannot overshoot a limit that the knots keep."""
+    n = len(seg.s)
+    if n == 1:
+        return np.full(len(s), seg.alpha[0]), np.full(len(s), seg.tau[0])
+    s = np.clip(s, seg.s[0], seg.s[-1])
+    if n < 4:
+        return np.interp(s, seg.s, seg.alpha), np.interp(s, seg.s, seg.tau)
+    from scipy.interpolate import BSpline
+    t = np.concatenate([np.full(4, seg.s[0]), seg.s[2:-2], np.full(4, seg.s[-1])])
+    both = BSpline(t, np.column_stack([seg.alpha, seg.tau]), 3)(s)
+    return both[:, 0], both[:, 1]
+
+
 def _to_samples(res: Resolver, seg: SegmentKnots):
     s = res.s[seg.lo:seg.hi]
-    if len(seg.s) == 1:
-        a_s = np.full(len(s), seg.alpha[0])
-        t_s = np.full(len(s), seg.tau[0])
-    else:
-        a_s = np.interp(s, seg.s, seg.alpha)
-        t_s = np.interp(s, seg.s, seg.tau)
+    a_s, t_s = knot_curves(seg, s)
     if res.path.pinned is not None:
         pins = res.path.pinned[seg.lo:seg.hi]
         t_s = np.where(np.isnan(pins), t_s, pins)

@@ -1,0 +1,489 @@
+"""Time parameterisation: the seven actuators follow the resolved path within their
+velocity, acceleration and jerk limits and the commanded feed.
+
+Units: seconds; actuator positions in the machine length unit, velocities per second,
+accelerations per second squared, jerks per second cubed; feeds in length units per
+minute (the CAM convention) and converted to per second inside.
+
+Cutting segments (toppra). The path is the actuator spline ``q(s)`` (7 DOF) over the
+resolver's path parameter s, with an eighth, virtual DOF: the TCP arc length sigma(s),
+whose velocity limit is the feed, so ``|dp/dt| = sigma' s_dot <= feed``. s includes the
+turn of the tool (see :mod:`pmcam.redundancy`), so pure reorientations do not collapse.
+TOPP-RA gives the velocity- and acceleration-limited optimum ``s_dot`` on the grid of
+samples:
+
+    |q_i'(s) s_dot| <= v_i,   |q_i'(s) s_ddot + q_i''(s) s_dot^2| <= a_i,   sigma'(s) s_dot <= f(s)
+
+Jerk. The optimum's acceleration jumps. A moving average of ``s_dot(t)`` over
+``T = max_i a_i / j_i`` (the classic FIR jerk limiter) keeps the path exactly (only the
+timing changes) and lengthens a segment by about T; the limits are then verified on the
+sampled output (finite differences) and, should any be exceeded, the segment is
+uniformly slowed (velocity by k, acceleration by k^2, jerk by k^3) until all hold.
+
+Positioning moves (ruckig): jerk-limited, time-synchronised moves of all seven actuators
+between rest positions, checked along the way by forward kinematics against every
+workspace constraint; a move that leaves the workspace is replaced by a straight path
+in pose space, its centre-limb angle resolved like a toolpath, time-parameterised as a
+cutting move without a feed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constraints import CONSTRAINTS, evaluate_constraints
+from .errors import RefusedError
+from .frames import poses_to_transforms, transforms_to_poses
+from .kinematics import forward_kinematics, inverse_kinematics
+from .machine import ACTUATOR_NAMES, Machine
+from .redundancy import Resolution, Resolver, ResolutionSettings, resolve
+from .toolpath import Toolpath
+
+
+@dataclass(frozen=True)
+class TimingSettings:
+    feed: float | None = None          # length units per minute; None: the file's, else the machine's
+    tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
+    rate: float = 1000.0               # output samples per second
+    margin: float = 0.97               # share of each velocity and acceleration limit toppra may use
+    check_step: float = 0.005          # seconds between checks of a positioning move
+
+
+@dataclass
+class Samples:
+    """Sampled trajectory: t (N,), position, velocity, acceleration (N, 7); ``row`` (N,)
+    the toolpath row being cut (fractional, NaN during positioning moves)."""
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    row: np.ndarray
+
+    @staticmethod
+    def concatenate(parts: list["Samples"]) -> "Samples":
+        out, offset = [], 0.0
+        for part in parts:
+            if len(part.t) == 0:
+                continue
+            start = 1 if out else 0      # the join sample appears once
+            out.append(Samples(part.t[start:] + offset, part.position[start:], part.velocity[start:],
+                               part.acceleration[start:], part.row[start:]))
+            offset += part.t[-1]
+        return Samples(*(np.concatenate([getattr(p, k) for p in out]) for k in
+                         ("t", "position", "velocity", "acceleration", "row")))
+
+
+@dataclass
+class MoveReport:
+    kind: str                 # "cut" or "positioning"
+    first_row: int | None     # 0-based rows; None for the rest configuration
+    last_row: int | None
+    duration: float
+    optimum: float            # velocity- and acceleration-limited duration (cuts, replaced moves)
+    replaced: bool = False    # a positioning move replaced by a path through feasible poses
+
+
+@dataclass
+class TimingResult:
+    samples: Samples
+    moves: list
+    cycle_time: float
+    cutting_time: float
+    cutting_optimum: float
+    feed_share: float                     # share of cutting time at the commanded feed
+    reductions: list                      # rows where the feed was reduced, with the binding limit
+    max_tcp_deviation: float
+    densified: int = 0                    # samples inserted to keep the TCP on the path
+    warnings: list = field(default_factory=list)
+
+
+# --- cutting segments ---------------------------------------------------------------------
+
+def _feed_per_second(toolpath: Toolpath, lo: int, hi: int, settings: TimingSettings, machine: Machine):
+    feed = toolpath.feed[lo:hi].copy()
+    default = settings.feed if settings.feed is not None else machine.feed_default
+    if settings.feed is not None:
+        feed[:] = settings.feed
+    feed = np.where(np.isnan(feed), default, feed)
+    return feed / 60.0
+
+
+@dataclass
+class _Timed:
+    samples: Samples
+    optimum: float
+    duration: float
+    grid_s: np.ndarray
+    grid_sd: np.ndarray
+    grid_rows: np.ndarray      # (grid,) toolpath row of each gridpoint (fractional where densified)
+    binding: np.ndarray        # (grid,) index of the binding limit at each gridpoint
+
+
+def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> _Timed:
+    """Time-parameterise one path: s (k,) increasing, q (k, 7) actuators, sigma (k,) TCP
+    arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
+    none), rows (k,) toolpath rows of the samples (for reports)."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    ta.setup_logging("WARNING")
+    act = machine.actuators
+    s0 = s - s[0]
+    path = ta.SplineInterpolator(s0, np.column_stack([q, sigma]))
+    vmax = act.velocity_max * settings.margin
+    amax = act.acceleration_max * settings.margin
+    big = 1e12
+    feed_limit = np.where(np.isfinite(feed), feed, big)
+
+    def velocity_limits(x):
+        i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
+        lim = np.empty((8, 2))
+        lim[:7, 0], lim[:7, 1] = -vmax, vmax
+        lim[7] = (-big, feed_limit[i])
+        return lim
+
+    alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big]]])
+    constraints = [constraint.JointVelocityConstraintVarying(velocity_limits),
+                   constraint.JointAccelerationConstraint(alim)]
+    instance = algo.TOPPRA(constraints, path, gridpoints=s0, parametrizer="ParametrizeConstAccel")
+    sdd, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+    if sd is None or not np.all(np.isfinite(sd)):
+        raise _toppra_failure(machine, instance, path, s0, rows)
+    sd = np.maximum(sd, 0.0)
+    binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
+    dt_grid = 2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)
+    t_grid = np.concatenate([[0.0], np.cumsum(dt_grid)])
+    optimum = float(t_grid[-1])
+    samples, duration = _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings)
+    return _Timed(samples, optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
+
+
+def _toppra_failure(machine, instance, path, s0, rows) -> RefusedError:
+    """Turn toppra's quiet failure into an error naming the region and the tightest limit."""
+    try:
+        sets = instance.compute_controllable_sets(0.0, 0.0)
+        empty = np.flatnonzero(~np.isfinite(sets).all(axis=1) | (sets[:, 1] < sets[:, 0]))
+    except Exception:  # noqa: BLE001 - toppra raises assorted errors here; the report stands
+        empty = np.zeros(0, dtype=int)
+    at = int(empty[-1]) if empty.size else 0
+    d1 = np.abs(path(np.array([s0[at]]), 1)[0, :7])
+    ratios = np.concatenate([d1 / machine.actuators.velocity_max,
+                             np.abs(path(np.array([s0[at]]), 2)[0, :7]) / machine.actuators.acceleration_max])
+    k = int(np.argmax(ratios))
+    limit = f"{ACTUATOR_NAMES[k % 7]} {'velocity' if k < 7 else 'acceleration'}"
+    row = rows[min(at, len(rows) - 1)]
+    where = f"around row {int(row) + 1}" if np.isfinite(row) else "on a positioning move"
+    return RefusedError(f"toppra found no time parameterisation {where} "
+                        f"(path parameter {s0[at]:.6g}): the controllable set is empty there; "
+                        f"the tightest limit is {limit}")
+
+
+def _binding_limits(machine, path, s0, sd, feed_limit, settings) -> np.ndarray:
+    """At each gridpoint, which limit binds: 0..6 actuator velocity, 7..13 acceleration,
+    14 the feed (the TCP runs at the commanded feed)."""
+    d1 = path(s0, 1)
+    d2 = path(s0, 2)
+    sdd = np.zeros_like(sd)
+    ds = np.diff(s0)
+    sdd[:-1] = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * np.maximum(ds, 1e-300))
+    sdd[-1] = sdd[-2] if len(sdd) > 1 else 0.0
+    vel = np.abs(d1[:, :7] * sd[:, None]) / (machine.actuators.velocity_max * settings.margin)
+    acc = np.abs(d1[:, :7] * sdd[:, None] + d2[:, :7] * sd[:, None] ** 2) / (
+        machine.actuators.acceleration_max * settings.margin)
+    feed = np.where(feed_limit < 1e11, d1[:, 7] * sd / feed_limit, 0.0)
+    ratios = np.column_stack([vel, acc, feed])
+    return np.argmax(ratios, axis=1)
+
+
+def _profile_at(t, t_grid, s0, sd):
+    """s and s_dot at times t of the constant-acceleration profile through (s0, sd)."""
+    k = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(t_grid) - 2)
+    ds = s0[k + 1] - s0[k]
+    a = (sd[k + 1] ** 2 - sd[k] ** 2) / (2 * np.maximum(ds, 1e-300))
+    tau = t - t_grid[k]
+    return s0[k] + sd[k] * tau + 0.5 * a * tau * tau, sd[k] + a * tau
+
+
+def _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings) -> tuple[Samples, float]:
+    act = machine.actuators
+    dt = 1.0 / settings.rate
+    window = float(np.max(act.acceleration_max / act.jerk_max))
+    n_window = max(1, int(round(window / dt)))
+    length = s0[-1]
+    t = np.arange(0.0, t_grid[-1] + dt, dt)
+    _, sdot = _profile_at(np.minimum(t, t_grid[-1]), t_grid, s0, sd)
+    sdot[-1] = 0.0
+    kernel = np.ones(n_window) / n_window
+    for _ in range(8):
+        filtered = np.convolve(np.concatenate([sdot, np.zeros(n_window)]), kernel)[: len(sdot) + n_window]
+        s = np.concatenate([[0.0], np.cumsum((filtered[1:] + filtered[:-1]) * 0.5 * dt)])
+        s *= length / s[-1] if s[-1] > 0 else 1.0
+        filtered *= length / max(np.sum((filtered[1:] + filtered[:-1]) * 0.5 * dt), 1e-300)
+        s = np.clip(s, 0.0, length)
+        d1, d2 = path(s, 1)[:, :7], path(s, 2)[:, :7]
+        sddot = np.gradient(filtered, dt)
+        position = path(s, 0)[:, :7]
+        velocity = d1 * filtered[:, None]
+        acceleration = d1 * sddot[:, None] + d2 * filtered[:, None] ** 2
+        velocity[0] = velocity[-1] = 0.0
+        acceleration[0] = acceleration[-1] = 0.0
+        jerk = np.diff(acceleration, axis=0) / dt
+        rv = np.max(np.abs(velocity) / act.velocity_max)
+        ra = np.max(np.abs(acceleration) / act.acceleration_max)
+        rj = np.max(np.abs(jerk) / act.jerk_max) if len(jerk) else 0.0
+        k = max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
+        if k <= 1.0:
+            break
+        # slow down uniformly: s_dot(t) -> s_dot(t / k) / k
+        k *= 1.01
+        t_old = np.arange(len(sdot)) * dt
+        t_new = np.arange(0.0, t_old[-1] * k + dt, dt)
+        sdot = np.interp(t_new / k, t_old, sdot) / k
+        sdot[-1] = 0.0
+    time = np.arange(len(s)) * dt
+    row = np.interp(s, s0, rows)
+    return Samples(time, position, velocity, acceleration, row), float(time[-1])
+
+
+# --- positioning moves ----------------------------------------------------------------------
+
+def ruckig_move(machine: Machine, start, target, rate: float):
+    """Jerk-limited, time-synchronised move of seven actuators from rest to rest.
+    Returns the ruckig trajectory and Samples at ``rate``."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    act = machine.actuators
+    otg = Ruckig(7)
+    inp = InputParameter(7)
+    inp.current_position = list(map(float, start))
+    inp.current_velocity = [0.0] * 7
+    inp.current_acceleration = [0.0] * 7
+    inp.target_position = list(map(float, target))
+    inp.target_velocity = [0.0] * 7
+    inp.target_acceleration = [0.0] * 7
+    inp.max_velocity = list(map(float, act.velocity_max))
+    inp.max_acceleration = list(map(float, act.acceleration_max))
+    inp.max_jerk = list(map(float, act.jerk_max))
+    trajectory = Trajectory(7)
+    result = otg.calculate(inp, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+    duration = trajectory.duration
+    t = np.arange(0.0, duration, 1.0 / rate)
+    t = np.append(t, duration)
+    p, v, a = (np.empty((len(t), 7)) for _ in range(3))
+    for i, ti in enumerate(t):
+        p[i], v[i], a[i] = trajectory.at_time(float(ti))
+    return Samples(t, p, v, a, np.full(len(t), np.nan))
+
+
+def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: int):
+    """Forward kinematics at every ``step``-th sample of a positioning move (warm-started
+    along it) and every workspace constraint there. Returns (ok, first failing sample,
+    the constraint that fails there)."""
+    g = machine.geometry
+    idx = np.unique(np.append(np.arange(0, len(samples.t), step), len(samples.t) - 1))
+    guess = np.asarray(start_pose, dtype=float)
+    for j, i in enumerate(idx):
+        frac = i / max(len(samples.t) - 1, 1)
+        fk = forward_kinematics(g, samples.position[i:i + 1], guess)
+        if not fk.converged[0]:
+            # restart from the straight-line pose guess once before giving up
+            guess2 = (1 - frac) * np.asarray(start_pose) + frac * np.asarray(end_pose)
+            fk = forward_kinematics(g, samples.position[i:i + 1], guess2)
+            if not fk.converged[0]:
+                return False, int(i), "forward kinematics: " + fk.reason[0]
+        guess = fk.poses[0]
+        result = evaluate_constraints(machine, fk.poses, fk.alphas[:, None])
+        if not result.feasible[0, 0]:
+            v = result.violations(0, 0)
+            return False, int(i), v[0]["constraint"] if v else "?"
+    return True, None, None
+
+
+def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
+                   resolution_settings: ResolutionSettings):
+    """A positioning move along the straight path in pose space (positions linearly,
+    orientation along the geodesic), its centre-limb angle resolved like a toolpath."""
+    from scipy.spatial.transform import Rotation, Slerp
+    ta, tb = poses_to_transforms(np.asarray(start_pose)), poses_to_transforms(np.asarray(end_pose))
+    turn = Rotation.from_matrix(np.stack([ta[:3, :3], tb[:3, :3]]))
+    distance = np.linalg.norm(tb[:3, 3] - ta[:3, 3]) + machine.geometry.r * (turn[0].inv() * turn[1]).magnitude()
+    n = max(3, int(math.ceil(distance / (machine.geometry.r / 100))) + 1)
+    u = np.linspace(0.0, 1.0, n)
+    rot = Slerp([0.0, 1.0], turn)(u).as_matrix()
+    platform = np.zeros((n, 4, 4))
+    platform[:, :3, :3] = rot
+    platform[:, :3, 3] = ta[:3, 3] + u[:, None] * (tb[:3, 3] - ta[:3, 3])
+    platform[:, 3, 3] = 1.0
+    tools = machine.platform_to_tool_poses(platform)
+    euler = transforms_to_poses(tools)[:, 3:]
+    path = Toolpath("positioning move", tools[:, :3, 3], None, euler, None, np.full(n, np.nan),
+                    np.zeros(n, dtype=bool), np.arange(n))
+    res = resolve(machine, path, resolution_settings, compare=False)
+    if not res.ok:
+        return None
+    sigma = np.zeros(n)
+    timed = time_path(machine, res.s, res.actuators, sigma, np.full(n, np.inf), np.full(n, np.nan), settings)
+    timed.samples.row[:] = np.nan
+    return timed
+
+
+# --- the whole plan ---------------------------------------------------------------------------
+
+def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
+              settings: TimingSettings | None = None) -> TimingResult:
+    """Every cutting segment and every positioning move, rest to rest."""
+    settings = settings or TimingSettings()
+    if not resolution.ok:
+        raise RefusedError("the path was not resolved feasibly; nothing to time")
+    g = machine.geometry
+    rest_q = inverse_kinematics(g, machine.rest_pose[None, :], [machine.rest_alpha]).actuators[0, 0]
+    parts: list[Samples] = []
+    moves: list[MoveReport] = []
+    warnings: list[str] = []
+    resolver = Resolver(machine, toolpath, resolution.settings)
+    cut_time = cut_opt = 0.0
+    at_feed_time = 0.0
+    reductions = []
+    max_dev = 0.0
+    densified = 0
+    current_q, current_pose, current_alpha, current_row = rest_q, machine.rest_pose, machine.rest_alpha, None
+    for seg in resolution.segments:
+        lo, hi = seg.lo, seg.hi
+        # positioning move to the segment's first row
+        target_q = resolution.actuators[lo]
+        move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha,
+                                               target_q, resolution.poses[lo], resolution.alpha[lo],
+                                               settings, resolution.settings)
+        parts.append(move)
+        moves.append(MoveReport("positioning", current_row, lo, float(move.t[-1]), optimum, replaced))
+        if replaced:
+            warnings.append(f"the positioning move to row {lo + 1} would leave the workspace in joint "
+                            "space; it follows a straight path through feasible poses instead")
+        if hi - lo >= 2:
+            timed, dev, added = _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings)
+            max_dev = max(max_dev, dev)
+            densified += added
+            parts.append(timed.samples)
+            cut_time += timed.duration
+            cut_opt += timed.optimum
+            moves.append(MoveReport("cut", lo, hi - 1, timed.duration, timed.optimum))
+            share, reds = _feed_report(timed)
+            at_feed_time += share * timed.duration
+            reductions.extend(reds)
+        current_q, current_pose, current_alpha, current_row = (
+            resolution.actuators[hi - 1], resolution.poses[hi - 1], resolution.alpha[hi - 1], hi - 1)
+    move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha, rest_q,
+                                           machine.rest_pose, machine.rest_alpha, settings, resolution.settings)
+    parts.append(move)
+    moves.append(MoveReport("positioning", current_row, None, float(move.t[-1]), optimum, replaced))
+    samples = Samples.concatenate(parts)
+    if max_dev > settings.tolerance:
+        raise RefusedError(f"the TCP leaves the programmed path by {max_dev:.3g} "
+                           f"(tolerance {settings.tolerance:g}) even after densifying the path")
+    return TimingResult(samples, moves, float(samples.t[-1]), cut_time, cut_opt,
+                        at_feed_time / cut_time if cut_time > 0 else 1.0, _merge_reductions(reductions),
+                        max_dev, densified, warnings)
+
+
+def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pose, target_alpha,
+                 settings, resolution_settings):
+    move = ruckig_move(machine, start_q, target_q, settings.rate)
+    step = max(1, int(round(settings.check_step * settings.rate)))
+    ok, _, _ = check_move(machine, move, start_pose, target_pose, step)
+    if ok or np.allclose(start_q, target_q):
+        return move, False, float(move.t[-1])
+    timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
+                           resolution_settings)
+    if timed is None:
+        raise RefusedError("a positioning move leaves the workspace in joint space and no straight path "
+                           "through feasible poses joins its ends")
+    return timed.samples, True, timed.optimum
+
+
+def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
+    """Time one cutting segment, densifying it until the TCP stays within tolerance."""
+    s = resolution.s[lo:hi]
+    keep = np.concatenate([[True], np.diff(s) > 1e-12 * max(s[-1] - s[0], 1e-300)])
+    s, q = s[keep], resolution.actuators[lo:hi][keep]
+    tcp = toolpath.positions[lo:hi][keep]
+    rows = np.arange(lo, hi)[keep].astype(float)
+    alpha, tau = resolution.alpha[lo:hi][keep], resolution.tau[lo:hi][keep]
+    poses = resolution.poses[lo:hi][keep]
+    feed = _feed_per_second(toolpath, lo, hi, settings, machine)[keep]
+    added = 0
+    for _ in range(6):
+        sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
+        dev, worst = _tcp_deviation(machine, s, q, tcp, poses)
+        if dev <= settings.tolerance or len(s) > 2_000_000:
+            break
+        # insert the programmed poses at the midpoints of the intervals that deviate
+        bad = np.flatnonzero(worst > settings.tolerance)
+        mid_s = (s[bad] + s[bad + 1]) / 2
+        pos, rot = resolver.path.interpolate(resolution.s, mid_s, lo, hi)
+        mid_tau = (tau[bad] + tau[bad + 1]) / 2
+        mid_alpha = (alpha[bad] + alpha[bad + 1]) / 2
+        mid_poses = resolver.path.platform_poses(pos, rot, mid_tau if toolpath.five_axis else None)
+        mid_q = inverse_kinematics(machine.geometry, mid_poses, mid_alpha[:, None]).actuators[:, 0]
+        order = np.argsort(np.concatenate([s, mid_s]), kind="stable")
+        s = np.concatenate([s, mid_s])[order]
+        q = np.concatenate([q, mid_q])[order]
+        tcp = np.concatenate([tcp, pos])[order]
+        poses = np.concatenate([poses, mid_poses])[order]
+        alpha = np.concatenate([alpha, mid_alpha])[order]
+        tau = np.concatenate([tau, mid_tau])[order]
+        rows = np.concatenate([rows, (rows[bad] + rows[bad + 1]) / 2])[order]
+        feed = np.concatenate([feed, feed[bad + 1]])[order]
+        added += len(bad)
+    sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
+    timed = time_path(machine, s, q, sigma, feed, rows, settings)
+    return timed, dev, added
+
+
+def _tcp_deviation(machine, s, q, tcp, poses):
+    """Largest distance between the TCP the actuator spline produces halfway between
+    samples (forward kinematics) and the programmed straight line there."""
+    import toppra as ta
+    if len(s) < 2:
+        return 0.0, np.zeros(0)
+    spline = ta.SplineInterpolator(s - s[0], q)
+    mid = (s[:-1] + s[1:]) / 2 - s[0]
+    q_mid = spline(mid)
+    fk = forward_kinematics(machine.geometry, q_mid, poses[:-1])   # warm start: the sample before
+    tcp_mid = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))[:, :3, 3]
+    expected = (tcp[:-1] + tcp[1:]) / 2
+    worst = np.linalg.norm(tcp_mid - expected, axis=1)
+    worst[~fk.converged] = np.inf
+    return float(worst.max()), worst
+
+
+LIMIT_NAMES = ([f"{a} velocity" for a in ACTUATOR_NAMES] + [f"{a} acceleration" for a in ACTUATOR_NAMES]
+               + ["feed"])
+
+
+def _feed_report(timed: _Timed):
+    """Share of the segment's time at the commanded feed, and the rows (0-based) where the
+    feed was reduced, each with the limit that bound it."""
+    b = timed.binding
+    sd = timed.grid_sd
+    dt = 2.0 * np.diff(timed.grid_s) / np.maximum(sd[:-1] + sd[1:], 1e-300)
+    interval = b[1:]                      # the limit binding at the end of each interval
+    share = float(np.sum(dt[interval == 14]) / max(np.sum(dt), 1e-300)) if len(dt) else 1.0
+    rows = np.floor(timed.grid_rows + 1e-9).astype(int)
+    reds = [(int(rows[i]), LIMIT_NAMES[b[i]]) for i in range(1, len(b) - 1) if b[i] != 14]
+    return share, reds
+
+
+def _merge_reductions(reds):
+    out = []
+    for row, limit in reds:
+        if out and out[-1]["limit"] == limit and row - out[-1]["last_row"] <= 1:
+            out[-1]["last_row"] = max(out[-1]["last_row"], row)
+        else:
+            out.append({"first_row": row, "last_row": row, "limit": limit})
+    return out
