@@ -15,24 +15,46 @@ from .options import (load_inputs, machine_option, resolution_options, settings_
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the plan report as JSON.")
 @click.option("--map", "map_path", type=click.Path(dir_okay=False),
               help="Write a performance map (path length x alpha, dexterity as colour) as PNG.")
+@click.option("--feed", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Feed, length units per minute (default: the file's feed column, else the machine's).")
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=0.001, show_default=True,
+              help="Largest TCP deviation from the programmed path, length unit.")
+@click.option("--rate", type=click.FloatRange(min=10, max=100000), default=1000.0, show_default=True,
+              help="Output samples per second.")
+@click.option("--setpoints", type=click.Path(dir_okay=False),
+              help="Write the sampled actuator trajectory (t, positions, velocities, accelerations) as CSV.")
 @click.pass_context
 def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, torsion_weight,
-            dexterity_floor, json_path, map_path):
+            dexterity_floor, json_path, map_path, feed, tolerance, rate, setpoints):
     """Plan TOOLPATH: choose the centre-limb angle (and the torsion of five-axis input)
-    smoothly along the whole path, within every workspace constraint.
+    smoothly along the whole path, within every workspace constraint, and time the seven
+    actuators within their velocity, acceleration and jerk limits and the feed.
 
-    This version resolves the redundancy and reports; time parameterisation and the
-    MCAP log are not implemented yet, so no log is written.
+    The MCAP log is not implemented yet: no log is written.
     """
     from pmcam.errors import RefusedError
     from pmcam.redundancy import resolve
-    from pmcam.report import format_comparison, format_ranges, plan_report, row_ranges, write_json
+    from pmcam.report import (format_comparison, format_ranges, format_timing, plan_report, row_ranges,
+                              timing_report, write_json, write_setpoints)
 
     m, path = load_inputs(machine, work_offset, toolpath, units)
     for warning in path.warnings:
         click.echo(f"pmcam: warning: {warning}", err=True)
     resolution = resolve(m, path, settings_from(objective, smoothness, torsion_weight, dexterity_floor))
     report = plan_report(m, path, resolution)
+    timing = None
+    if resolution.ok:
+        from pmcam.timing import TimingSettings, time_plan
+        try:
+            timing = time_plan(m, path, resolution, TimingSettings(feed=feed, tolerance=tolerance, rate=rate))
+        except RefusedError as exc:
+            report["timing_refused"] = str(exc)
+            if json_path:
+                write_json(json_path, report)
+            raise
+        report["timing"] = timing_report(timing)
+        if setpoints:
+            write_setpoints(setpoints, timing.samples)
     if json_path:
         write_json(json_path, report)
     if map_path:
@@ -57,5 +79,6 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
                            + (f" ({alone} of them are feasible alone, but no continuous choice "
                               "reaches them)" if alone else "") + "; nothing was planned")
     click.echo(f"minimum dexterity {report['min_dexterity']:.3f} at row {report['min_dexterity_row']}")
-    click.echo("pmcam plan: time parameterisation and the MCAP log are not implemented yet: no log written",
-               err=True)
+    for line in format_timing(report["timing"], m.length_unit):
+        click.echo(line)
+    click.echo("pmcam plan: the MCAP log is not implemented yet: no log written", err=True)

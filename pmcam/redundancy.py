@@ -569,18 +569,22 @@ class Resolution:
 
 
 def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
-            *, compare: bool = True) -> Resolution:
-    """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring)."""
+            *, compare: bool = True, alpha_ends: tuple[float, float] | None = None) -> Resolution:
+    """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring).
+    ``alpha_ends`` pins alpha (rad) at the first and last row of a one-segment path
+    (positioning moves must join the configurations before and after them)."""
     settings = settings or ResolutionSettings()
     res = Resolver(machine, toolpath, settings)
     n = len(toolpath)
     alpha = np.zeros(n)
     tau = np.zeros(n)
     segments = []
+    # torsion side of the previous segment (five-axis input); a plan starts at rest
+    sign = float(np.sign(wrap_angle(machine.rest_pose[3] + machine.rest_pose[5])))
     for lo, hi in res.segments():
         extra = np.zeros(0)
         for round_ in range(settings.repair_rounds + 1):
-            seg = _solve_segment(res, lo, hi, extra)
+            seg = _solve_segment(res, lo, hi, extra, alpha_ends, sign)
             a_s, t_s = _to_samples(res, seg)
             worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
             # Repairs bisect the knot intervals that fail, at the interval midpoints (which
@@ -595,6 +599,8 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
             extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
         alpha[lo:hi], tau[lo:hi] = a_s, t_s
         segments.append(seg)
+        if toolpath.five_axis:
+            sign = float(np.sign(wrap_angle(t_s[-1])))
     poses = _sample_poses(res, 0, n, tau)
     result = evaluate_constraints(machine, poses, alpha[:, None])
     dexterity = result.dexterity
@@ -626,12 +632,31 @@ def _interp_pinned(res: Resolver, lo, hi, s_knots):
     return pins[idx] + np.clip(t, 0, 1) * (pins[nxt] - pins[idx])     # NaN where either is free
 
 
-def _solve_segment(res: Resolver, lo, hi, extra) -> SegmentKnots:
+def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> SegmentKnots:
+    """Solve one segment. ``sign`` (five-axis input): keep the tool torsion on that side of
+    zero if every knot can, since a positioning move cannot cross the untwisted band
+    between segments that chose opposite sides."""
     s_k = res.knots(lo, hi, extra)
     pos, rot = res.path.interpolate(res.s, s_k, lo, hi)
     pinned = _interp_pinned(res, lo, hi, s_k)
     grid = res.grid(pos, rot, pinned)
-    feasible = np.isfinite(grid.score).any(axis=(1, 2))
+    # The DP's own copy of the scores: the grid stays whole for the baselines and reports.
+    score = grid.score
+    if sign != 0.0 and len(res.taus) > 1:
+        other = np.sign(wrap_angle(res.taus)) == -sign
+        restricted = score.copy()
+        restricted[:, other, :] = -np.inf
+        if np.isfinite(restricted).any(axis=(1, 2)).all():
+            score = restricted
+    if alpha_ends is not None:           # only the cells nearest the pinned ends may be used
+        score = score.copy()
+        m = len(res.alphas)
+        for knot, value in ((0, alpha_ends[0]), (-1, alpha_ends[1])):
+            cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
+            keep = np.zeros(m, dtype=bool)
+            keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
+            score[knot][:, ~keep] = -np.inf
+    feasible = np.isfinite(score).any(axis=(1, 2))
     k = len(s_k)
     alpha = np.zeros(k)
     tau = np.zeros(k)
@@ -642,13 +667,16 @@ def _solve_segment(res: Resolver, lo, hi, extra) -> SegmentKnots:
     alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], res.taus[jt[~feasible]]
     for a, b in _runs(feasible):
         sl = slice(a, b)
-        sub = StateGrid(grid.alphas, grid.taus, grid.score[sl], grid.worst[sl], grid.dex[sl])
+        sub = StateGrid(grid.alphas, grid.taus, score[sl], grid.worst[sl], grid.dex[sl])
         al, ta, weights, floor = res.solve_knots(s_k[sl], sub)
         al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
                             weights, np.diff(s_k[sl]), floor)
         alpha[sl], tau[sl] = al, ta
     if pinned is not None:
         tau = np.where(np.isnan(pinned), tau, pinned)
+    if alpha_ends is not None:           # the clamped B-spline passes through its end values
+        alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
+        alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
     best = np.where(np.isfinite(grid.score), grid.score, -np.inf).max(axis=1)
     best = np.where(np.isfinite(best), best, np.nan)
     return SegmentKnots(lo, hi, s_k, alpha, tau, best, grid, pos, rot, pinned)

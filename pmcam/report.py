@@ -181,3 +181,44 @@ def format_comparison(comparison: dict, unit: str) -> list[str]:
         lines.append(f"  {label:<18} {m['min_dexterity']:>8.3f} {m['mean_dexterity']:>9.3f} "
                      f"{m['max_dalpha_ds_deg']:>12.1f} {m['travel_L6']:>10.3f} {m['travel_L7']:>10.3f}")
     return lines
+
+
+def timing_report(timing) -> dict:
+    """The time parameterisation part of the plan report (seconds)."""
+    return {
+        "cycle_time": _num(timing.cycle_time), "cutting_time": _num(timing.cutting_time),
+        "cutting_time_optimum": _num(timing.cutting_optimum),
+        "jerk_overhead": _num(timing.cutting_time / timing.cutting_optimum - 1.0) if timing.cutting_optimum > 0 else 0.0,
+        "feed_share": _num(timing.feed_share), "max_tcp_deviation": _num(timing.max_tcp_deviation, 9),
+        "samples": int(len(timing.samples.t)),
+        "moves": [{"kind": mv.kind, "from_row": None if mv.first_row is None else mv.first_row + 1,
+                   "to_row": None if mv.last_row is None else mv.last_row + 1, "duration": _num(mv.duration),
+                   "optimum": _num(mv.optimum), "replaced": mv.replaced} for mv in timing.moves],
+        "feed_reductions": [{"first_row": r["first_row"] + 1, "last_row": r["last_row"] + 1, "limit": r["limit"]}
+                            for r in timing.reductions],
+        "warnings": list(timing.warnings),
+    }
+
+
+def format_timing(t: dict, unit: str) -> list[str]:
+    lines = [f"cycle time {t['cycle_time']:.3f} s: cutting {t['cutting_time']:.3f} s "
+             f"(velocity- and acceleration-limited optimum {t['cutting_time_optimum']:.3f} s, "
+             f"jerk limiting +{100 * t['jerk_overhead']:.1f} %), {t['feed_share']:.0%} of cutting time "
+             f"at the commanded feed; largest TCP deviation {t['max_tcp_deviation']:.2g} {unit}"]
+    reds = t["feed_reductions"]
+    if reds:
+        lines.append(f"feed reduced in {len(reds)} row range(s), for example:")
+        for r in reds[:8]:
+            rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
+            lines.append(f"  rows {rows:>11}: {r['limit']}")
+    for w in t["warnings"]:
+        lines.append(f"note: {w}")
+    return lines
+
+
+def write_setpoints(path, samples) -> None:
+    """t, L1..L7 positions, velocities and accelerations at the output rate, as CSV."""
+    names = [f"L{i}" for i in range(1, 8)]
+    header = ["t"] + names + [f"{n}_vel" for n in names] + [f"{n}_acc" for n in names]
+    write_csv(path, header, [samples.t, *samples.position.T, *samples.velocity.T, *samples.acceleration.T],
+              ["%.6f"] + ["%.9g"] * 21)

@@ -16,9 +16,10 @@ samples:
 
 Jerk. The optimum's acceleration jumps. A moving average of ``s_dot(t)`` over
 ``T = max_i a_i / j_i`` (the classic FIR jerk limiter) keeps the path exactly (only the
-timing changes) and lengthens a segment by about T; the limits are then verified on the
-sampled output (finite differences) and, should any be exceeded, the segment is
-uniformly slowed (velocity by k, acceleration by k^2, jerk by k^3) until all hold.
+timing changes) and lengthens a segment by about T. The limits are then verified on the
+sampled output (finite differences): a jerk excess widens the window (up to a fifth of
+the segment), any other excess slows the segment uniformly (velocity by k,
+acceleration by k^2, jerk by k^3), until all hold.
 
 Positioning moves (ruckig): jerk-limited, time-synchronised moves of all seven actuators
 between rest positions, checked along the way by forward kinematics against every
@@ -48,7 +49,7 @@ class TimingSettings:
     feed: float | None = None          # length units per minute; None: the file's, else the machine's
     tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
     rate: float = 1000.0               # output samples per second
-    margin: float = 0.97               # share of each velocity and acceleration limit toppra may use
+    margin: float = 0.9                # share of each velocity and acceleration limit toppra may use
     check_step: float = 0.005          # seconds between checks of a positioning move
 
 
@@ -125,7 +126,12 @@ class _Timed:
 def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> _Timed:
     """Time-parameterise one path: s (k,) increasing, q (k, 7) actuators, sigma (k,) TCP
     arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
-    none), rows (k,) toolpath rows of the samples (for reports)."""
+    none), rows (k,) toolpath rows of the samples (for reports).
+
+    A ninth, virtual DOF (s itself, derivative 1) carries a cap on s_dot that starts
+    unbounded; where the jerk-limited samples exceed a jerk limit, the cap is lowered
+    around those samples (by the cube root of the excess) and TOPP-RA runs again, so the
+    path slows only where jerk binds."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
@@ -133,33 +139,56 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
     ta.setup_logging("WARNING")
     act = machine.actuators
     s0 = s - s[0]
-    path = ta.SplineInterpolator(s0, np.column_stack([q, sigma]))
+    path = ta.SplineInterpolator(s0, np.column_stack([q, sigma, s0]))
     vmax = act.velocity_max * settings.margin
     amax = act.acceleration_max * settings.margin
     big = 1e12
     feed_limit = np.where(np.isfinite(feed), feed, big)
+    cap = np.full(len(s0), big)
 
     def velocity_limits(x):
         i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
-        lim = np.empty((8, 2))
+        lim = np.empty((9, 2))
         lim[:7, 0], lim[:7, 1] = -vmax, vmax
         lim[7] = (-big, feed_limit[i])
+        lim[8] = (-big, min(cap[i - 1], cap[i]))
         return lim
 
-    alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big]]])
-    constraints = [constraint.JointVelocityConstraintVarying(velocity_limits),
-                   constraint.JointAccelerationConstraint(alim)]
-    instance = algo.TOPPRA(constraints, path, gridpoints=s0, parametrizer="ParametrizeConstAccel")
-    sdd, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
-    if sd is None or not np.all(np.isfinite(sd)):
-        raise _toppra_failure(machine, instance, path, s0, rows)
-    sd = np.maximum(sd, 0.0)
-    binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
-    dt_grid = 2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)
-    t_grid = np.concatenate([[0.0], np.cumsum(dt_grid)])
-    optimum = float(t_grid[-1])
-    samples, duration = _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings)
-    return _Timed(samples, optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
+    alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big], [-big, big]]])
+    first_optimum = None
+    window_scale = 1.0
+    for attempt in range(10):
+        constraints = [constraint.JointVelocityConstraintVarying(velocity_limits),
+                       constraint.JointAccelerationConstraint(alim)]
+        instance = algo.TOPPRA(constraints, path, gridpoints=s0, parametrizer="ParametrizeConstAccel")
+        _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+        if sd is None or not np.all(np.isfinite(sd)):
+            raise _toppra_failure(machine, instance, path, s0, rows)
+        sd = np.maximum(sd, 0.0)
+        dt_grid = 2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)
+        t_grid = np.concatenate([[0.0], np.cumsum(dt_grid)])
+        if first_optimum is None:
+            first_optimum = float(t_grid[-1])
+            binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
+        samples, duration, jerk_ratio, s_samples = _jerk_limited_samples(
+            machine, path, s0, sd, t_grid, rows, settings, final=attempt == 9, window_scale=window_scale)
+        if jerk_ratio is None:
+            break
+        # Jerk too high while cruising: lower the cap there. On the ramps (slow s_dot) a
+        # lower cap would not help; a wider filter window does.
+        over = jerk_ratio > 1.0
+        sd_at = np.interp(s_samples, s0, sd)
+        cruising = over & (sd_at >= 0.3 * sd.max())
+        if (over & ~cruising).any():
+            window_scale *= float(jerk_ratio[over & ~cruising].max()) * 1.02
+        if cruising.any():
+            at = np.searchsorted(s0, s_samples[cruising])
+            factor = jerk_ratio[cruising] ** (-1.0 / 3.0) * 0.97
+            spread = max(2, len(s0) // 100)
+            for i, f, v in zip(at, factor, sd_at[cruising]):
+                a, b = max(0, i - spread), min(len(s0), i + spread + 1)
+                cap[a:b] = np.minimum(cap[a:b], v * f)
+    return _Timed(samples, first_optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
 
 
 def _toppra_failure(machine, instance, path, s0, rows) -> RefusedError:
@@ -208,22 +237,24 @@ def _profile_at(t, t_grid, s0, sd):
     return s0[k] + sd[k] * tau + 0.5 * a * tau * tau, sd[k] + a * tau
 
 
-def _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings) -> tuple[Samples, float]:
+def _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings, final=True, window_scale=1.0):
+    """FIR-filtered samples of the profile (s0, sd). Unless ``final``, returns the
+    samples with the per-sample jerk ratio (max over actuators) when only jerk is
+    exceeded, for the caller to lower its cap; ``final`` slows uniformly until every
+    limit holds. Returns (samples, duration, jerk ratio or None, s at the samples)."""
     act = machine.actuators
     dt = 1.0 / settings.rate
-    window = float(np.max(act.acceleration_max / act.jerk_max))
-    n_window = max(1, int(round(window / dt)))
+    n_window = max(1, int(round(window_scale * float(np.max(act.acceleration_max / act.jerk_max)) / dt)))
     length = s0[-1]
     t = np.arange(0.0, t_grid[-1] + dt, dt)
+    n_window = min(n_window, max(1, len(t) // 5))
     _, sdot = _profile_at(np.minimum(t, t_grid[-1]), t_grid, s0, sd)
     sdot[-1] = 0.0
     kernel = np.ones(n_window) / n_window
     for _ in range(8):
         filtered = np.convolve(np.concatenate([sdot, np.zeros(n_window)]), kernel)[: len(sdot) + n_window]
-        s = np.concatenate([[0.0], np.cumsum((filtered[1:] + filtered[:-1]) * 0.5 * dt)])
-        s *= length / s[-1] if s[-1] > 0 else 1.0
         filtered *= length / max(np.sum((filtered[1:] + filtered[:-1]) * 0.5 * dt), 1e-300)
-        s = np.clip(s, 0.0, length)
+        s = np.clip(np.concatenate([[0.0], np.cumsum((filtered[1:] + filtered[:-1]) * 0.5 * dt)]), 0.0, length)
         d1, d2 = path(s, 1)[:, :7], path(s, 2)[:, :7]
         sddot = np.gradient(filtered, dt)
         position = path(s, 0)[:, :7]
@@ -234,19 +265,22 @@ def _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings) -> tupl
         jerk = np.diff(acceleration, axis=0) / dt
         rv = np.max(np.abs(velocity) / act.velocity_max)
         ra = np.max(np.abs(acceleration) / act.acceleration_max)
-        rj = np.max(np.abs(jerk) / act.jerk_max) if len(jerk) else 0.0
-        k = max(rv, math.sqrt(ra), rj ** (1.0 / 3.0))
-        if k <= 1.0:
+        per_sample = np.concatenate([[0.0], np.max(np.abs(jerk) / act.jerk_max, axis=1)]) if len(jerk) else np.zeros(1)
+        rj = float(per_sample.max())
+        if max(rv, ra, rj) <= 1.0:
             break
+        if not final and rv <= 1.0 and ra <= 1.0:
+            time = np.arange(len(s)) * dt
+            return (Samples(time, position, velocity, acceleration, np.interp(s, s0, rows)),
+                    float(time[-1]), per_sample, s)
         # slow down uniformly: s_dot(t) -> s_dot(t / k) / k
-        k *= 1.01
+        k = max(rv, math.sqrt(ra), rj ** (1.0 / 3.0)) * 1.01
         t_old = np.arange(len(sdot)) * dt
         t_new = np.arange(0.0, t_old[-1] * k + dt, dt)
         sdot = np.interp(t_new / k, t_old, sdot) / k
         sdot[-1] = 0.0
     time = np.arange(len(s)) * dt
-    row = np.interp(s, s0, rows)
-    return Samples(time, position, velocity, acceleration, row), float(time[-1])
+    return Samples(time, position, velocity, acceleration, np.interp(s, s0, rows)), float(time[-1]), None, s
 
 
 # --- positioning moves ----------------------------------------------------------------------
@@ -272,9 +306,14 @@ def ruckig_move(machine: Machine, start, target, rate: float):
     result = otg.calculate(inp, trajectory)
     if result not in (Result.Working, Result.Finished):
         raise RefusedError(f"ruckig could not plan a positioning move ({result})")
-    duration = trajectory.duration
-    t = np.arange(0.0, duration, 1.0 / rate)
-    t = np.append(t, duration)
+    # a whole number of output samples, so that every part of a plan keeps the same rate
+    steps = max(1, int(math.ceil(trajectory.duration * rate - 1e-9)))
+    if abs(steps / rate - trajectory.duration) > 1e-12:
+        inp.minimum_duration = steps / rate
+        result = otg.calculate(inp, trajectory)
+        if result not in (Result.Working, Result.Finished):
+            raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+    t = np.arange(steps + 1) / rate
     p, v, a = (np.empty((len(t), 7)) for _ in range(3))
     for i, ti in enumerate(t):
         p[i], v[i], a[i] = trajectory.at_time(float(ti))
@@ -307,28 +346,33 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
 
 def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
                    resolution_settings: ResolutionSettings):
-    """A positioning move along the straight path in pose space (positions linearly,
-    orientation along the geodesic), its centre-limb angle resolved like a toolpath."""
-    from scipy.spatial.transform import Rotation, Slerp
-    ta, tb = poses_to_transforms(np.asarray(start_pose)), poses_to_transforms(np.asarray(end_pose))
-    turn = Rotation.from_matrix(np.stack([ta[:3, :3], tb[:3, :3]]))
-    distance = np.linalg.norm(tb[:3, 3] - ta[:3, 3]) + machine.geometry.r * (turn[0].inv() * turn[1]).magnitude()
+    """A positioning move along a straight path in tilt-and-torsion coordinates: position,
+    tilt, tilt azimuth and torsion each linearly (angles the short way round), so the
+    platform sweeps around its cone instead of passing through the level pose as the
+    rotation's geodesic may; its centre-limb angle is resolved like a toolpath, pinned
+    to the configurations at both ends."""
+    from .frames import wrap_angle
+    a, b = np.asarray(start_pose, dtype=float), np.asarray(end_pose, dtype=float)
+    ta, tb = a[3] + a[5], b[3] + b[5]                     # torsion
+    d_phi, d_tau = wrap_angle(b[3] - a[3]), wrap_angle(tb - ta)
+    distance = (np.linalg.norm(b[:3] - a[:3])
+                + machine.geometry.r * (abs(d_phi) * math.sin(max(a[4], b[4])) + abs(b[4] - a[4]) + abs(d_tau)))
     n = max(3, int(math.ceil(distance / (machine.geometry.r / 100))) + 1)
-    u = np.linspace(0.0, 1.0, n)
-    rot = Slerp([0.0, 1.0], turn)(u).as_matrix()
-    platform = np.zeros((n, 4, 4))
-    platform[:, :3, :3] = rot
-    platform[:, :3, 3] = ta[:3, 3] + u[:, None] * (tb[:3, 3] - ta[:3, 3])
-    platform[:, 3, 3] = 1.0
-    tools = machine.platform_to_tool_poses(platform)
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    phi = a[3] + u[:, 0] * d_phi
+    tau = ta + u[:, 0] * d_tau
+    poses = np.column_stack([a[:3] + u * (b[:3] - a[:3]), phi, a[4] + u[:, 0] * (b[4] - a[4]), tau - phi])
+    tools = machine.platform_to_tool_poses(poses_to_transforms(poses))
     euler = transforms_to_poses(tools)[:, 3:]
     path = Toolpath("positioning move", tools[:, :3, 3], None, euler, None, np.full(n, np.nan),
                     np.zeros(n, dtype=bool), np.arange(n))
-    res = resolve(machine, path, resolution_settings, compare=False)
+    # enough knots that alpha can travel between its pinned ends through feasible cells
+    from dataclasses import replace
+    fine = replace(resolution_settings, knot_spacing=min(machine.geometry.r / 20, max(distance, 1e-9) / 64))
+    res = resolve(machine, path, fine, compare=False, alpha_ends=(start_alpha, end_alpha))
     if not res.ok:
         return None
-    sigma = np.zeros(n)
-    timed = time_path(machine, res.s, res.actuators, sigma, np.full(n, np.inf), np.full(n, np.nan), settings)
+    timed = time_path(machine, res.s, res.actuators, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
     timed.samples.row[:] = np.nan
     return timed
 
@@ -357,9 +401,11 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
         lo, hi = seg.lo, seg.hi
         # positioning move to the segment's first row
         target_q = resolution.actuators[lo]
+        source = "the rest configuration" if current_row is None else f"row {current_row + 1}"
         move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha,
                                                target_q, resolution.poses[lo], resolution.alpha[lo],
-                                               settings, resolution.settings)
+                                               settings, resolution.settings,
+                                               f"the positioning move from {source} to row {lo + 1}")
         parts.append(move)
         moves.append(MoveReport("positioning", current_row, lo, float(move.t[-1]), optimum, replaced))
         if replaced:
@@ -379,7 +425,8 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
         current_q, current_pose, current_alpha, current_row = (
             resolution.actuators[hi - 1], resolution.poses[hi - 1], resolution.alpha[hi - 1], hi - 1)
     move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha, rest_q,
-                                           machine.rest_pose, machine.rest_alpha, settings, resolution.settings)
+                                           machine.rest_pose, machine.rest_alpha, settings, resolution.settings,
+                                           f"the positioning move from row {current_row + 1} back to rest")
     parts.append(move)
     moves.append(MoveReport("positioning", current_row, None, float(move.t[-1]), optimum, replaced))
     samples = Samples.concatenate(parts)
@@ -392,7 +439,7 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
 
 
 def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pose, target_alpha,
-                 settings, resolution_settings):
+                 settings, resolution_settings, label="a positioning move"):
     move = ruckig_move(machine, start_q, target_q, settings.rate)
     step = max(1, int(round(settings.check_step * settings.rate)))
     ok, _, _ = check_move(machine, move, start_pose, target_pose, step)
@@ -401,8 +448,8 @@ def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pos
     timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
                            resolution_settings)
     if timed is None:
-        raise RefusedError("a positioning move leaves the workspace in joint space and no straight path "
-                           "through feasible poses joins its ends")
+        raise RefusedError(f"{label} leaves the workspace in joint space and no straight path "
+                           "through feasible poses (in position, tilt and torsion) joins its ends")
     return timed.samples, True, timed.optimum
 
 

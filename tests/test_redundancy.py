@@ -93,8 +93,9 @@ def test_optimum_beats_both_baselines(resolutions, name):
 
 
 # The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
-# choice can make; the planner keeps 86 % of it (the closing note reports the figure).
-MIN_SHARE = {"helix_5axis.csv": 0.85}
+# choice can make; the planner keeps 84 % of it with the C2 B-spline between knots (86 %
+# with the kinked linear interpolation it replaced; the closing note reports the figure).
+MIN_SHARE = {"helix_5axis.csv": 0.83}
 
 
 @pytest.mark.parametrize("name", PLANNED)

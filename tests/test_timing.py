@@ -1,0 +1,94 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmcam.kinematics import inverse_kinematics
+from pmcam.redundancy import resolve
+from pmcam.timing import TimingSettings, check_move, time_plan
+from pmcam.toolpath import read_toolpath
+
+SAMPLES = Path(__file__).parent.parent / "samples"
+TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv"]
+
+
+@pytest.fixture(scope="module")
+def plans():
+    from pmcam.machine import load_machine
+    machine = load_machine("seed")
+    out = {}
+    for name in TIMED:
+        tp = read_toolpath(SAMPLES / name, machine)
+        res = resolve(machine, tp, compare=False)
+        out[name] = (machine, tp, res, time_plan(machine, tp, res))
+    return out
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_limits_hold_on_the_sampled_output(plans, name):
+    machine, _, _, timing = plans[name]
+    s = timing.samples
+    dt = np.diff(s.t)
+    np.testing.assert_allclose(dt, 1e-3, atol=1e-9)
+    act = machine.actuators
+    v = np.diff(s.position, axis=0) / dt[:, None]
+    a = np.diff(v, axis=0) / dt[1:, None]
+    j = np.diff(a, axis=0) / dt[2:, None]
+    assert np.all(np.abs(v) <= act.velocity_max * (1 + 1e-3))
+    assert np.all(np.abs(a) <= act.acceleration_max * (1 + 1e-3))
+    assert np.all(np.abs(j) <= act.jerk_max * (1 + 1e-3))
+    assert np.all(s.position >= act.stroke_min) and np.all(s.position <= act.stroke_max)
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_start_and_end_at_rest(plans, name):
+    machine, _, _, timing = plans[name]
+    rest = inverse_kinematics(machine.geometry, machine.rest_pose[None, :], [machine.rest_alpha]).actuators[0, 0]
+    s = timing.samples
+    np.testing.assert_allclose(s.position[0], rest, atol=1e-9)
+    np.testing.assert_allclose(s.position[-1], rest, atol=1e-9)
+    np.testing.assert_allclose(s.velocity[[0, -1]], 0.0, atol=1e-9)
+    np.testing.assert_allclose(s.acceleration[[0, -1]], 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_tcp_stays_on_the_path(plans, name):
+    _, _, _, timing = plans[name]
+    assert timing.max_tcp_deviation <= TimingSettings().tolerance
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_cycle_time_is_never_below_length_over_feed(plans, name):
+    machine, tp, _, timing = plans[name]
+    feed = np.where(np.isnan(tp.feed), machine.feed_default, tp.feed) / 60.0
+    steps = np.linalg.norm(np.diff(tp.positions, axis=0), axis=1)
+    assert timing.cutting_time >= np.sum(steps / feed[1:]) - 1e-9
+    assert timing.cycle_time >= timing.cutting_time
+    assert 0.0 <= timing.feed_share <= 1.0
+    assert timing.cutting_time >= timing.cutting_optimum - 1e-9
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_positioning_moves_stay_in_the_workspace(plans, name):
+    machine, _, res, timing = plans[name]
+    s = timing.samples
+    moving = np.isnan(s.row)
+    # split the positioning samples into moves and check each by forward kinematics
+    edges = np.flatnonzero(np.diff(moving.astype(int)) != 0) + 1
+    for part in np.split(np.arange(len(s.t)), edges):
+        if not moving[part[0]] or len(part) < 2:
+            continue
+        from pmcam.timing import Samples
+        move = Samples(s.t[part], s.position[part], s.velocity[part], s.acceleration[part], s.row[part])
+        start = machine.rest_pose if part[0] == 0 else res.poses[-1]
+        end = res.poses[0] if part[0] == 0 else machine.rest_pose
+        ok, at, why = check_move(machine, move, start, end, step=10)
+        assert ok, (at, why)
+
+
+def test_feed_reductions_name_a_limit(plans):
+    _, _, _, timing = plans["helix_5axis.csv"]
+    assert timing.reductions
+    for r in timing.reductions:
+        assert r["first_row"] <= r["last_row"]
+        assert r["limit"].split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
