@@ -454,27 +454,37 @@ def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pos
 
 
 def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
-    """Time one cutting segment, densifying it until the TCP stays within tolerance."""
-    s = resolution.s[lo:hi]
-    keep = np.concatenate([[True], np.diff(s) > 1e-12 * max(s[-1] - s[0], 1e-300)])
-    s, q = s[keep], resolution.actuators[lo:hi][keep]
+    """Time one cutting segment. The actuator spline runs through a subset of the samples
+    about r / 50 apart in s (a spline through every sample of a dense piecewise-linear
+    path would reproduce each corner and its noise, and crawl); wherever the TCP it
+    produces strays from the programmed path by more than the tolerance, the programmed
+    poses are inserted and the spline fitted again."""
+    s_all = resolution.s[lo:hi]
+    spacing = machine.geometry.r / 50
+    marks = np.arange(s_all[0], s_all[-1], spacing)
+    keep = np.unique(np.concatenate([np.searchsorted(s_all, marks), [len(s_all) - 1]]))
+    keep = keep[np.concatenate([[True], np.diff(s_all[keep]) > 1e-12 * max(s_all[-1] - s_all[0], 1e-300)])]
+    s, q = s_all[keep], resolution.actuators[lo:hi][keep]
     tcp = toolpath.positions[lo:hi][keep]
     rows = np.arange(lo, hi)[keep].astype(float)
     alpha, tau = resolution.alpha[lo:hi][keep], resolution.tau[lo:hi][keep]
     poses = resolution.poses[lo:hi][keep]
-    feed = _feed_per_second(toolpath, lo, hi, settings, machine)[keep]
+    feed_all = _feed_per_second(toolpath, lo, hi, settings, machine)
+    # the slowest feed commanded since the previous kept sample applies to the interval
+    feed = np.minimum.reduceat(feed_all, np.concatenate([[0], keep[:-1] + 1]))
     added = 0
-    for _ in range(6):
-        sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
-        dev, worst = _tcp_deviation(machine, s, q, tcp, poses)
-        if dev <= settings.tolerance or len(s) > 2_000_000:
+    dev = 0.0
+    for _ in range(8):
+        mid_s = (s[:-1] + s[1:]) / 2
+        programmed, _ = resolver.path.interpolate(resolution.s, mid_s, lo, hi)
+        dev, worst = _tcp_deviation(machine, s, q, programmed, poses)
+        if dev <= settings.tolerance:
             break
-        # insert the programmed poses at the midpoints of the intervals that deviate
         bad = np.flatnonzero(worst > settings.tolerance)
-        mid_s = (s[bad] + s[bad + 1]) / 2
+        mid_s = mid_s[bad]
         pos, rot = resolver.path.interpolate(resolution.s, mid_s, lo, hi)
-        mid_tau = (tau[bad] + tau[bad + 1]) / 2
-        mid_alpha = (alpha[bad] + alpha[bad + 1]) / 2
+        mid_alpha = np.interp(mid_s, resolution.s[lo:hi], resolution.alpha[lo:hi])
+        mid_tau = np.interp(mid_s, resolution.s[lo:hi], resolution.tau[lo:hi])
         mid_poses = resolver.path.platform_poses(pos, rot, mid_tau if toolpath.five_axis else None)
         mid_q = inverse_kinematics(machine.geometry, mid_poses, mid_alpha[:, None]).actuators[:, 0]
         order = np.argsort(np.concatenate([s, mid_s]), kind="stable")
@@ -484,7 +494,7 @@ def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
         poses = np.concatenate([poses, mid_poses])[order]
         alpha = np.concatenate([alpha, mid_alpha])[order]
         tau = np.concatenate([tau, mid_tau])[order]
-        rows = np.concatenate([rows, (rows[bad] + rows[bad + 1]) / 2])[order]
+        rows = np.concatenate([rows, np.interp(mid_s, resolution.s[lo:hi], np.arange(lo, hi))])[order]
         feed = np.concatenate([feed, feed[bad + 1]])[order]
         added += len(bad)
     sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
@@ -492,19 +502,17 @@ def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
     return timed, dev, added
 
 
-def _tcp_deviation(machine, s, q, tcp, poses):
-    """Largest distance between the TCP the actuator spline produces halfway between
-    samples (forward kinematics) and the programmed straight line there."""
+def _tcp_deviation(machine, s, q, programmed_mid, poses):
+    """Largest distance between the TCP that the actuator spline produces halfway between
+    consecutive spline points (forward kinematics) and the programmed TCP there."""
     import toppra as ta
     if len(s) < 2:
         return 0.0, np.zeros(0)
     spline = ta.SplineInterpolator(s - s[0], q)
-    mid = (s[:-1] + s[1:]) / 2 - s[0]
-    q_mid = spline(mid)
-    fk = forward_kinematics(machine.geometry, q_mid, poses[:-1])   # warm start: the sample before
+    q_mid = spline((s[:-1] + s[1:]) / 2 - s[0])
+    fk = forward_kinematics(machine.geometry, q_mid, poses[:-1])   # warm start: the point before
     tcp_mid = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))[:, :3, 3]
-    expected = (tcp[:-1] + tcp[1:]) / 2
-    worst = np.linalg.norm(tcp_mid - expected, axis=1)
+    worst = np.linalg.norm(tcp_mid - programmed_mid, axis=1)
     worst[~fk.converged] = np.inf
     return float(worst.max()), worst
 
