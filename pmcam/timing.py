@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .constraints import CONSTRAINTS, evaluate_constraints
+from .constraints import evaluate_constraints
 from .errors import RefusedError
 from .frames import poses_to_transforms, transforms_to_poses
 from .kinematics import forward_kinematics, inverse_kinematics

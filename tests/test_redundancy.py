@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pmcam.frames import wrap_angle
-from pmcam.redundancy import ResolutionSettings, Resolver, _dp, resolve
+from pmcam.redundancy import ResolutionSettings, _dp, resolve
 from pmcam.toolpath import Toolpath, read_toolpath
 
 SAMPLES = Path(__file__).parent.parent / "samples"
