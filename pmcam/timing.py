@@ -345,7 +345,7 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
 
 
 def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
-                   resolution_settings: ResolutionSettings):
+                   resolution_settings: ResolutionSettings, long_way: bool = False, pinned: bool = True):
     """A positioning move along a straight path in tilt-and-torsion coordinates: position,
     tilt, tilt azimuth and torsion each linearly (angles the short way round), so the
     platform sweeps around its cone instead of passing through the level pose as the
@@ -355,6 +355,8 @@ def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alph
     a, b = np.asarray(start_pose, dtype=float), np.asarray(end_pose, dtype=float)
     ta, tb = a[3] + a[5], b[3] + b[5]                     # torsion
     d_phi, d_tau = wrap_angle(b[3] - a[3]), wrap_angle(tb - ta)
+    if long_way:                                          # sweep the tilt azimuth the other way round
+        d_phi -= math.copysign(2 * math.pi, d_phi)
     distance = (np.linalg.norm(b[:3] - a[:3])
                 + machine.geometry.r * (abs(d_phi) * math.sin(max(a[4], b[4])) + abs(b[4] - a[4]) + abs(d_tau)))
     n = max(3, int(math.ceil(distance / (machine.geometry.r / 100))) + 1)
@@ -369,12 +371,37 @@ def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alph
     # enough knots that alpha can travel between its pinned ends through feasible cells
     from dataclasses import replace
     fine = replace(resolution_settings, knot_spacing=min(machine.geometry.r / 20, max(distance, 1e-9) / 64))
-    res = resolve(machine, path, fine, compare=False, alpha_ends=(start_alpha, end_alpha))
+    res = resolve(machine, path, fine, compare=False,
+                  alpha_ends=(start_alpha, end_alpha) if pinned else None)
     if not res.ok:
         return None
     timed = time_path(machine, res.s, res.actuators, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
     timed.samples.row[:] = np.nan
+    timed.alpha_ends = (float(res.alpha[0]), float(res.alpha[-1]))
     return timed
+
+
+def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, settings: TimingSettings):
+    """Turn the centre limb alone at a fixed platform pose: L1..L5 stay, the sliders L6, L7
+    follow the circle of radius rho from alpha_from to alpha_to, the way round along which
+    every angle is feasible. None if neither way is."""
+    from .frames import wrap_angle
+    short = float(wrap_angle(alpha_to - alpha_from))
+    for sweep in (short, short - math.copysign(2 * math.pi, short) if short else 0.0):
+        n = max(3, int(math.ceil(abs(sweep) / math.radians(1.0))) + 1)
+        alphas = alpha_from + np.linspace(0.0, sweep, n)
+        poses = np.repeat(np.asarray(pose, dtype=float)[None, :], n, axis=0)
+        if not evaluate_constraints(machine, poses, alphas[:, None]).feasible.all():
+            continue
+        if abs(sweep) < 1e-12:
+            return None
+        q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
+        rho = float(np.hypot(q[0, 5] - q[-1, 5], q[0, 6] - q[-1, 6])) or 1.0
+        s = np.abs(alphas - alpha_from) * max(rho, machine.geometry.r)
+        timed = time_path(machine, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
+        timed.samples.row[:] = np.nan
+        return timed
+    return None
 
 
 # --- the whole plan ---------------------------------------------------------------------------
@@ -445,12 +472,68 @@ def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pos
     ok, _, _ = check_move(machine, move, start_pose, target_pose, step)
     if ok or np.allclose(start_q, target_q):
         return move, False, float(move.t[-1])
-    timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
-                           resolution_settings)
-    if timed is None:
-        raise RefusedError(f"{label} leaves the workspace in joint space and no straight path "
-                           "through feasible poses (in position, tilt and torsion) joins its ends")
-    return timed.samples, True, timed.optimum
+    for long_way in (False, True):
+        timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
+                               resolution_settings, long_way)
+        if timed is not None:
+            return timed.samples, True, timed.optimum
+    route = _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
+                       resolution_settings)
+    if route is not None:
+        return route
+    raise RefusedError(f"{label} leaves the workspace in joint space, and no path through feasible "
+                       "poses (straight in position, tilt and torsion, directly or by one via pose, "
+                       "with the centre limb turned where the legs meet) joins its ends")
+
+
+def _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, settings, resolution_settings):
+    """Legs of straight tilt-and-torsion pose paths, directly or through one via pose (the
+    midpoint, tilted or raised a little), each leg with its own best centre-limb angles,
+    and the centre limb turned at a fixed pose wherever consecutive legs meet with
+    different angles. Samples of the first route that works, or None."""
+    from .frames import wrap_angle
+    a, b = np.asarray(start_pose, dtype=float), np.asarray(target_pose, dtype=float)
+    size = machine.geometry.c
+    vias = [None]
+    for long_way in (False, True):
+        d_phi = wrap_angle(b[3] - a[3])
+        if long_way:
+            d_phi -= math.copysign(2 * math.pi, d_phi)
+        tau = a[3] + a[5] + wrap_angle(b[3] + b[5] - a[3] - a[5]) / 2
+        phi = a[3] + d_phi / 2
+        for d_tilt, d_z in ((0, 0), (10, 0), (20, 0), (0, 0.05), (10, 0.05), (0, -0.05), (-10, 0)):
+            tilt = min((a[4] + b[4]) / 2 + math.radians(d_tilt), machine.tilt_max - math.radians(2))
+            mid = np.concatenate([(a[:3] + b[:3]) / 2 + [0, 0, d_z * size], [phi, tilt, tau - phi]])
+            vias.append(mid)
+    for via in vias:
+        stops = [a] + ([] if via is None else [via]) + [b]
+        legs = []
+        for p, q in zip(stops[:-1], stops[1:]):
+            leg = None
+            for long_way in (False, True):
+                leg = pose_path_move(machine, p, 0.0, q, 0.0, settings, resolution_settings, long_way, pinned=False)
+                if leg is not None:
+                    break
+            if leg is None:
+                break
+            legs.append(leg)
+        if len(legs) != len(stops) - 1:
+            continue
+        alphas = [start_alpha] + [x for leg in legs for x in leg.alpha_ends] + [target_alpha]
+        parts, ok = [], True
+        for k, pose in enumerate(stops):
+            frm, to = alphas[2 * k], alphas[2 * k + 1]
+            if abs(float(wrap_angle(to - frm))) > 1e-9:
+                turn = alpha_move(machine, pose, frm, to, settings)
+                if turn is None:
+                    ok = False
+                    break
+                parts.append(turn)
+            if k < len(legs):
+                parts.append(legs[k])
+        if ok:
+            return (Samples.concatenate([p.samples for p in parts]), True, float(sum(p.optimum for p in parts)))
+    return None
 
 
 def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):

@@ -9,7 +9,7 @@ from pmcam.timing import TimingSettings, check_move, time_plan
 from pmcam.toolpath import read_toolpath
 
 SAMPLES = Path(__file__).parent.parent / "samples"
-TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv"]
+TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5axis.csv"]
 
 
 @pytest.fixture(scope="module")
@@ -92,3 +92,14 @@ def test_feed_reductions_name_a_limit(plans):
     for r in timing.reductions:
         assert r["first_row"] <= r["last_row"]
         assert r["limit"].split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
+
+
+def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
+    """The rapids sample's first arc admits only positive torsion, the rest pose negative:
+    no positioning move can join them, and the refusal says which move."""
+    from pmcam.errors import RefusedError
+    tp = read_toolpath(SAMPLES / "rapids_5axis.csv", seed)
+    res = resolve(seed, tp, compare=False)
+    assert res.ok
+    with pytest.raises(RefusedError, match="the positioning move from the rest configuration to row 1 "):
+        time_plan(seed, tp, res)
