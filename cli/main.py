@@ -11,12 +11,17 @@ import click
 
 from pmcam import __version__
 
-COMMANDS = {"check": "pmcam_cli.check", "plan": "pmcam_cli.plan", "workspace": "pmcam_cli.workspace"}
+COMMANDS = {"check": "pmcam_cli.check", "inspect": "pmcam_cli.inspect", "plan": "pmcam_cli.plan",
+            "workspace": "pmcam_cli.workspace"}
 
 
 class LazyGroup(click.Group):
     """Commands import their modules (numpy, scipy, numba) only when run, so that
     ``pmcam --help`` stays quick."""
+
+    def parse_args(self, ctx, args):
+        ctx.meta["pmcam.argv"] = list(args)       # the command line as given, for logs
+        return super().parse_args(ctx, args)
 
     def list_commands(self, ctx):
         return sorted(COMMANDS)

@@ -23,14 +23,21 @@ from .options import (load_inputs, machine_option, resolution_options, settings_
               help="Output samples per second.")
 @click.option("--setpoints", type=click.Path(dir_okay=False),
               help="Write the sampled actuator trajectory (t, positions, velocities, accelerations) as CSV.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="The MCAP log (default: the toolpath's name with .mcap, in the current directory).")
+@click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=50.0, show_default=True,
+              help="Actuator states, frames and metrics logged per second.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
+              help="Write a plot of the actuators (with their limits), dexterity, alpha and feed as PNG.")
 @click.pass_context
 def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, torsion_weight,
-            dexterity_floor, json_path, map_path, feed, tolerance, rate, setpoints):
+            dexterity_floor, json_path, map_path, feed, tolerance, rate, setpoints, output, log_rate,
+            plot_path):
     """Plan TOOLPATH: choose the centre-limb angle (and the torsion of five-axis input)
     smoothly along the whole path, within every workspace constraint, and time the seven
     actuators within their velocity, acceleration and jerk limits and the feed.
 
-    The MCAP log is not implemented yet: no log is written.
+    The plan is logged to an MCAP file that replays in Foxglove; a refused plan leaves no log.
     """
     from pmcam.errors import RefusedError
     from pmcam.redundancy import resolve
@@ -55,6 +62,24 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
         report["timing"] = timing_report(timing)
         if setpoints:
             write_setpoints(setpoints, timing.samples)
+        import sys
+        from pathlib import Path
+
+        from pmcam.log import LogSettings, write_plan_log
+        log_path = Path(output) if output else Path(Path(toolpath).stem + ".mcap")
+        settings = {"objective": objective, "smoothness": smoothness, "torsion_weight": torsion_weight,
+                    "dexterity_floor": dexterity_floor, "feed": feed, "tolerance": tolerance, "rate": rate,
+                    "units": units, "work_offset": work_offset, "log_rate": log_rate}
+        import shlex
+        command_line = "pmcam " + " ".join(shlex.quote(a) for a in ctx.meta.get("pmcam.argv", sys.argv[1:]))
+        counts = write_plan_log(log_path, m, path, resolution, timing, command=command_line,
+                                settings=settings, toolpath_bytes=Path(toolpath).read_bytes(),
+                                warnings=list(path.warnings) + list(timing.warnings),
+                                log=LogSettings(log_rate=log_rate))
+        report["log"] = {"path": str(log_path), "messages": counts}
+        if plot_path:
+            from pmcam.plots import plan_plot_from_log
+            plan_plot_from_log(log_path, m, plot_path)
     if json_path:
         write_json(json_path, report)
     if map_path:
@@ -81,4 +106,5 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
     click.echo(f"minimum dexterity {report['min_dexterity']:.3f} at row {report['min_dexterity_row']}")
     for line in format_timing(report["timing"], m.length_unit):
         click.echo(line)
-    click.echo("pmcam plan: the MCAP log is not implemented yet: no log written", err=True)
+    total = sum(report["log"]["messages"].values())
+    click.echo(f"log: {report['log']['path']} ({total} messages)")

@@ -90,3 +90,59 @@ def workspace_3d(result, path) -> None:
     with atomic_output(path, "wb") as handle:
         fig.savefig(handle, format="png")
     plt.close(fig)
+
+
+def plan_plot_from_log(log_path, machine, path) -> None:
+    """Actuator positions, velocities and accelerations over time with their limits drawn,
+    dexterity and alpha along the path, and commanded against actual feed, from a log."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .log import iter_messages
+    from .machine import LENGTH_UNITS_M
+
+    to_unit = 1.0 / LENGTH_UNITS_M[machine.length_unit]
+    t, pos, vel, acc = [], [], [], []
+    for stamp, m in iter_messages(log_path, "/joints"):
+        t.append(stamp)
+        pos.append([j["position"] * to_unit for j in m["joints"]])
+        vel.append([j["velocity"] * to_unit for j in m["joints"]])
+        acc.append([j["acceleration"] * to_unit for j in m["joints"]])
+    t = (np.array(t) - t[0]) / 1e9
+    pos, vel, acc = np.array(pos), np.array(vel), np.array(acc)
+    mt, kv, kw, alpha, feed, speed = [], [], [], [], [], []
+    for stamp, m in iter_messages(log_path, "/metrics"):
+        mt.append(stamp)
+        kv.append(m["kappa_v"]); kw.append(m["kappa_w"]); alpha.append(m["alpha_deg"])
+        feed.append(m["feed"] if m["cutting"] else np.nan); speed.append(m["tcp_speed"])
+    mt = (np.array(mt) - mt[0]) / 1e9 if mt else np.zeros(0)
+    act = machine.actuators
+    fig, axes = plt.subplots(5, 1, figsize=(11, 14), dpi=90, sharex=True)
+    for ax, data, lim, label in ((axes[0], pos, None, "position"), (axes[1], vel, act.velocity_max, "velocity /s"),
+                                 (axes[2], acc, act.acceleration_max, "acceleration /s²")):
+        for k in range(7):
+            ax.plot(t, data[:, k], lw=0.8, label=f"L{k + 1}")
+        if lim is not None:
+            for v in np.unique(lim):
+                ax.axhline(v, color="red", ls="--", lw=0.7)
+                ax.axhline(-v, color="red", ls="--", lw=0.7)
+        ax.set_ylabel(f"{label} ({machine.length_unit})")
+    axes[0].legend(ncol=7, fontsize=7, loc="upper right")
+    axes[3].plot(mt, kv, label="kappa_v")
+    axes[3].plot(mt, kw, label="kappa_w")
+    axes[3].axhline(machine.singularity.kappa_v_min, color="red", ls="--", lw=0.7)
+    ax2 = axes[3].twinx()
+    ax2.plot(mt, alpha, color="gray", lw=0.8)
+    ax2.set_ylabel("alpha (deg)")
+    axes[3].set_ylabel("dexterity")
+    axes[3].legend(loc="upper left", fontsize=8)
+    axes[4].plot(mt, feed, label="commanded feed")
+    axes[4].plot(mt, speed, label="TCP speed", lw=0.8)
+    axes[4].set_ylabel(f"{machine.length_unit}/min")
+    axes[4].set_xlabel("time (s)")
+    axes[4].legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_output(path, "wb") as handle:
+        fig.savefig(handle, format="png")
+    plt.close(fig)

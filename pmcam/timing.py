@@ -188,7 +188,17 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
             for i, f, v in zip(at, factor, sd_at[cruising]):
                 a, b = max(0, i - spread), min(len(s0), i + spread + 1)
                 cap[a:b] = np.minimum(cap[a:b], v * f)
-    return _Timed(samples, first_optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
+    # what the executed trajectory does: TCP speed against the commanded feed
+    dt = 1.0 / settings.rate
+    sigma_t = path(s_samples, 0)[:, 7]
+    speed = np.gradient(sigma_t, dt) if len(sigma_t) > 1 else np.zeros(1)
+    k = np.clip(np.searchsorted(s0, s_samples, side="left"), 1, len(s0) - 1)
+    at_feed = (feed_limit[k] < 1e11) & (speed >= 0.99 * feed_limit[k])
+    timed = _Timed(samples, first_optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
+    timed.executed_at_feed = float(np.mean(at_feed)) if len(at_feed) else 1.0
+    timed.executed_slow_rows = np.unique(np.floor(np.interp(s_samples[~at_feed & (feed_limit[k] < 1e11)],
+                                                            s0, timed.grid_rows) + 1e-9).astype(int))
+    return timed
 
 
 def _toppra_failure(machine, instance, path, s0, rows) -> RefusedError:
@@ -456,6 +466,9 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
                                            f"the positioning move from row {current_row + 1} back to rest")
     parts.append(move)
     moves.append(MoveReport("positioning", current_row, None, float(move.t[-1]), optimum, replaced))
+    if replaced:
+        warnings.append(f"the positioning move from row {current_row + 1} back to rest would leave the "
+                        "workspace in joint space; it follows a path through feasible poses instead")
     samples = Samples.concatenate(parts)
     if max_dev > settings.tolerance:
         raise RefusedError(f"the TCP leaves the programmed path by {max_dev:.3g} "
@@ -605,16 +618,20 @@ LIMIT_NAMES = ([f"{a} velocity" for a in ACTUATOR_NAMES] + [f"{a} acceleration" 
 
 
 def _feed_report(timed: _Timed):
-    """Share of the segment's time at the commanded feed, and the rows (0-based) where the
-    feed was reduced, each with the limit that bound it."""
+    """Share of the executed segment's time at the commanded feed (TCP speed within 1 %),
+    and the rows (0-based) where the feed was reduced, each with the limit that bound it:
+    an actuator's velocity or acceleration at the velocity- and acceleration-limited
+    optimum, else the jerk limit (the optimum ran at the feed there, the executed
+    trajectory does not)."""
     b = timed.binding
-    sd = timed.grid_sd
-    dt = 2.0 * np.diff(timed.grid_s) / np.maximum(sd[:-1] + sd[1:], 1e-300)
-    interval = b[1:]                      # the limit binding at the end of each interval
-    share = float(np.sum(dt[interval == 14]) / max(np.sum(dt), 1e-300)) if len(dt) else 1.0
     rows = np.floor(timed.grid_rows + 1e-9).astype(int)
-    reds = [(int(rows[i]), LIMIT_NAMES[b[i]]) for i in range(1, len(b) - 1) if b[i] != 14]
-    return share, reds
+    by_row = {}
+    for i in range(1, len(b) - 1):
+        if b[i] != 14:
+            by_row.setdefault(int(rows[i]), LIMIT_NAMES[b[i]])
+    for r in timed.executed_slow_rows:
+        by_row.setdefault(int(r), "jerk")
+    return timed.executed_at_feed, sorted(by_row.items())
 
 
 def _merge_reductions(reds):

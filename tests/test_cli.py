@@ -47,16 +47,19 @@ def test_check_all_rows_reports_every_row(tmp_path):
 
 def test_plan_reports_the_comparison_and_writes_json_and_map(tmp_path):
     out, png = tmp_path / "plan.json", tmp_path / "map.png"
-    result = run("plan", SAMPLES / "circle_6axis.csv", "--json", out, "--map", png)
+    result = run("plan", SAMPLES / "circle_6axis.csv", "--json", out, "--map", png, "-o", tmp_path / "c.mcap")
     assert result.exit_code == 0, result.output
     assert "per-pose greedy" in result.output and "fixed alpha" in result.output
     report = json.loads(out.read_text())
     assert set(report["comparison"]) == {"chosen", "greedy", "fixed_alpha"}
     assert report["feasible"] is True
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert report["log"]["path"] == str(tmp_path / "c.mcap") and (tmp_path / "c.mcap").exists()
+    assert report["timing"]["cycle_time"] > report["timing"]["cutting_time"] > 0
 
 
-def test_plan_refusal_exits_1_and_names_rows(tmp_path):
+def test_plan_refusal_exits_1_and_names_rows(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     result = run("plan", SAMPLES / "crossing_6axis.csv")
     assert result.exit_code == 1
     assert "infeasible rows:" in result.output

@@ -91,7 +91,7 @@ def test_feed_reductions_name_a_limit(plans):
     assert timing.reductions
     for r in timing.reductions:
         assert r["first_row"] <= r["last_row"]
-        assert r["limit"].split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
+        assert r["limit"] == "jerk" or r["limit"].split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
 
 
 def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):

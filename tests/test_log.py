@@ -1,0 +1,144 @@
+import json
+import math
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from mcap.reader import make_reader
+
+from pmcam.errors import LogFileError
+from pmcam.log import TOPICS, read_log
+from pmcam_cli.main import cli
+
+SAMPLES = Path(__file__).parent.parent / "samples"
+
+
+@pytest.fixture(scope="module")
+def plan_log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("log") / "circle.mcap"
+    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "circle_6axis.csv"), "-o", str(out), "--log-rate", "100"])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def messages(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            yield schema, channel, message
+
+
+def test_topics_and_schema_names(plan_log):
+    contents = read_log(plan_log)
+    assert {t: s for t, (s, _) in contents.topics.items()} == TOPICS
+    counts = {t: c for t, (_, c) in contents.topics.items()}
+    assert counts["/joints"] == counts["/tcp"] == counts["/metrics"] > 100
+    assert counts["/tf"] == 2 * counts["/joints"]
+    assert 0 < counts["/scene"] < counts["/joints"]          # decimated to a viewer's rate
+    assert counts["/log"] >= 1                                 # the replaced positioning moves
+
+
+def test_log_times_never_decrease_and_equal_each_timestamp(plan_log):
+    last = -1
+    for schema, channel, message in messages(plan_log):
+        assert message.log_time >= last
+        last = message.log_time
+        data = json.loads(message.data)
+        stamps = [data["timestamp"]] if "timestamp" in data else [e["timestamp"] for e in data["entities"]]
+        for stamp in stamps:
+            assert stamp["sec"] * 1_000_000_000 + stamp["nsec"] == message.log_time
+        assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+
+
+def test_no_nan_or_infinity_in_any_message(plan_log):
+    def finite(x):
+        if isinstance(x, dict):
+            return all(finite(v) for v in x.values())
+        if isinstance(x, list):
+            return all(finite(v) for v in x)
+        return not isinstance(x, float) or math.isfinite(x)
+    for _, _, message in messages(plan_log):
+        assert b"NaN" not in message.data and b"Infinity" not in message.data
+        assert finite(json.loads(message.data))
+
+
+def test_joints_are_named_and_scene_ids_are_stable(plan_log):
+    ids = set()
+    for _, channel, message in messages(plan_log):
+        data = json.loads(message.data)
+        if channel.topic == "/joints":
+            assert [j["name"] for j in data["joints"]] == [f"L{i}" for i in range(1, 8)]
+        if channel.topic == "/scene":
+            ids |= {e["id"] for e in data["entities"]}
+    assert ids == {"limbs", "platform", "base", "toolpath"}
+
+
+def test_metadata_and_attachments_make_the_log_self_contained(plan_log):
+    contents = read_log(plan_log)
+    meta = contents.metadata["pmcam"]
+    assert meta["machine"] == "seed" and "plan" in meta["command"]
+    assert json.loads(meta["settings"])["log_rate"] == 100
+    assert float(meta["cycle_time"]) > 0
+    with open(plan_log, "rb") as f:
+        attachments = {a.name: a.data for a in make_reader(f).iter_attachments()}
+    assert attachments["circle_6axis.csv"] == (SAMPLES / "circle_6axis.csv").read_bytes()
+    assert b'name = "seed"' in attachments["seed.toml"]
+
+
+def test_chunks_are_compressed_and_indexed(plan_log):
+    with open(plan_log, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary.chunk_indexes and all(c.compression == "zstd" for c in summary.chunk_indexes)
+    assert summary.statistics.message_count == sum(c for _, c in read_log(plan_log).topics.values())
+
+
+def test_a_refused_plan_leaves_no_log(tmp_path):
+    out = tmp_path / "refused.mcap"
+    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "crossing_6axis.csv"), "-o", str(out)])
+    assert result.exit_code == 1
+    assert list(tmp_path.iterdir()) == []
+    out = tmp_path / "rapids.mcap"
+    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "rapids_5axis.csv"), "-o", str(out)])
+    assert result.exit_code == 1                               # fails midway, at a positioning move
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_inspect_summarises_and_exports_a_topic(plan_log, tmp_path):
+    csv = tmp_path / "joints.csv"
+    result = CliRunner().invoke(cli, ["inspect", str(plan_log), "--topic", "/joints", "--csv", str(csv)])
+    assert result.exit_code == 0, result.output
+    assert "foxglove.JointStates" in result.output and "cycle time" in result.output
+    assert "minimum dexterity" in result.output
+    lines = csv.read_text().splitlines()
+    assert lines[0].split(",")[:5] == ["log_time_s", "timestamp.sec", "timestamp.nsec", "joints.L1.position",
+                                       "joints.L1.velocity"]
+    assert len(lines) == 1 + read_log(plan_log).topics["/joints"][1]
+
+
+def test_inspect_plot(plan_log, tmp_path):
+    png = tmp_path / "plan.png"
+    assert CliRunner().invoke(cli, ["inspect", str(plan_log), "--plot", str(png)]).exit_code == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("content, words", [
+    (b"", "empty file, not an MCAP log"),
+    (b"hello, this is not mcap", "not an MCAP file (bad magic)"),
+], ids=["empty", "not-mcap"])
+def test_inspect_rejects_bad_files(tmp_path, content, words):
+    path = tmp_path / "bad.mcap"
+    path.write_bytes(content)
+    result = CliRunner().invoke(cli, ["inspect", str(path)])
+    assert result.exit_code == 2
+    assert result.output.strip() == f"pmcam: error: {path}: {words}"
+
+
+def test_inspect_rejects_a_truncated_log(plan_log, tmp_path):
+    data = plan_log.read_bytes()
+    path = tmp_path / "cut.mcap"
+    path.write_bytes(data[: len(data) // 2])
+    result = CliRunner().invoke(cli, ["inspect", str(path)])
+    assert result.exit_code == 2
+    assert result.output.startswith(f"pmcam: error: {path}: truncated")
+    with pytest.raises(LogFileError):
+        read_log(path)
