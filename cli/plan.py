@@ -25,7 +25,7 @@ from .options import (load_inputs, machine_option, resolution_options, settings_
               help="Write the sampled actuator trajectory (t, positions, velocities, accelerations) as CSV.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="The MCAP log (default: the toolpath's name with .mcap, in the current directory).")
-@click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=50.0, show_default=True,
+@click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=20.0, show_default=True,
               help="Actuator states, frames and metrics logged per second.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
               help="Write a plot of the actuators (with their limits), dexterity, alpha and feed as PNG.")

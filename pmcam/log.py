@@ -77,8 +77,8 @@ LOG_INFO = 2
 
 @dataclass(frozen=True)
 class LogSettings:
-    log_rate: float = 50.0       # Hz: /joints, /tf, /tcp, /metrics (an hour-long plan stays small)
-    scene_rate: float = 15.0     # Hz: /scene, a viewer's frame rate
+    log_rate: float = 20.0       # Hz: /joints, /tf, /tcp, /metrics (an hour-long plan stays small)
+    scene_rate: float = 10.0     # Hz: /scene, a viewer's frame rate
 
 
 def _stamp(ns: int) -> dict:
