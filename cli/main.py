@@ -11,7 +11,8 @@ import click
 
 from pmcam import __version__
 
-COMMANDS = {"check": "pmcam_cli.check", "inspect": "pmcam_cli.inspect", "plan": "pmcam_cli.plan",
+COMMANDS = {"batch": "pmcam_cli.batch", "check": "pmcam_cli.check", "inspect": "pmcam_cli.inspect",
+            "plan": "pmcam_cli.plan",
             "workspace": "pmcam_cli.workspace"}
 
 

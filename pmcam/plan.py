@@ -1,0 +1,108 @@
+"""The whole plan of one toolpath: read, check, resolve, time, log and report.
+
+Both ``pmcam plan`` and ``pmcam batch`` run :func:`run_plan`; the front end only prints.
+Files (log, JSON report, setpoints, pictures) are written atomically; a refused plan
+writes its JSON report (if asked for) and no log.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .errors import RefusedError
+from .machine import load_machine
+from .redundancy import ResolutionSettings, resolve
+from .report import plan_report, timing_report, write_json, write_setpoints
+from .toolpath import read_toolpath
+
+
+@dataclass
+class PlanOptions:
+    machine: str = "seed"
+    work_offset: list | None = None
+    units: str | None = None
+    objective: str = "min_kappa"
+    smoothness: float = 1.0
+    torsion_weight: float = 1.0
+    dexterity_floor: float = 0.9
+    feed: float | None = None
+    tolerance: float = 0.001
+    rate: float = 1000.0
+    log_rate: float = 20.0
+    log: str | None = None            # default: the toolpath's name with .mcap, in the current directory
+    json: str | None = None
+    map: str | None = None
+    setpoints: str | None = None
+    plot: str | None = None
+    command: str = "pmcam plan"
+
+
+@dataclass
+class PlanOutcome:
+    """``status`` is "planned" or "refused"; ``reason`` says why a plan was refused."""
+    status: str
+    report: dict
+    reason: str = ""
+    machine: object = None
+    toolpath: object = None
+    warnings: list = field(default_factory=list)
+
+
+def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
+    """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
+    refused on its merits comes back with status "refused" (and its report)."""
+    machine = load_machine(options.machine)
+    if options.work_offset is not None:
+        machine = machine.with_work_offset(options.work_offset)
+    toolpath = read_toolpath(toolpath_path, machine, options.units)
+    settings = ResolutionSettings(objective=options.objective, smoothness=options.smoothness,
+                                  torsion_weight=options.torsion_weight,
+                                  dexterity_floor=options.dexterity_floor)
+    resolution = resolve(machine, toolpath, settings)
+    report = plan_report(machine, toolpath, resolution)
+    outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
+                          warnings=list(toolpath.warnings))
+    if options.map:
+        from .plots import performance_map
+        performance_map(resolution, toolpath, options.map)
+    if not resolution.ok:
+        alone = sum(r["feasible"] for r in report["rows"])
+        outcome.status = "refused"
+        outcome.reason = (f"{len(report['rows'])} of {report['poses']} poses cannot be made feasible"
+                          + (f" ({alone} of them are feasible alone, but no continuous choice reaches them)"
+                             if alone else "") + "; nothing was planned")
+        return _finish(outcome, options)
+    from .timing import TimingSettings, time_plan
+    try:
+        timing = time_plan(machine, toolpath, resolution,
+                           TimingSettings(feed=options.feed, tolerance=options.tolerance, rate=options.rate))
+    except RefusedError as exc:
+        outcome.status, outcome.reason = "refused", str(exc)
+        report["timing_refused"] = str(exc)
+        return _finish(outcome, options)
+    report["timing"] = timing_report(timing)
+    outcome.warnings += list(timing.warnings)
+    if options.setpoints:
+        write_setpoints(options.setpoints, timing.samples)
+    from .log import LogSettings, write_plan_log
+    log_path = Path(options.log) if options.log else Path(Path(toolpath_path).stem + ".mcap")
+    counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
+                            settings={k: v for k, v in asdict(options).items()
+                                      if k not in ("log", "json", "map", "setpoints", "plot", "command")},
+                            toolpath_bytes=Path(toolpath_path).read_bytes(), warnings=outcome.warnings,
+                            log=LogSettings(log_rate=options.log_rate))
+    report["log"] = {"path": str(log_path), "messages": counts}
+    if options.plot:
+        from .plots import plan_plot_from_log
+        plan_plot_from_log(log_path, machine, options.plot)
+    return _finish(outcome, options)
+
+
+def _finish(outcome: PlanOutcome, options: PlanOptions) -> PlanOutcome:
+    outcome.report["status"] = outcome.status
+    if outcome.reason:
+        outcome.report["reason"] = outcome.reason
+    if options.json:
+        write_json(options.json, outcome.report)
+    return outcome
