@@ -601,18 +601,25 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         segments.append(seg)
         if toolpath.five_axis:
             sign = float(np.sign(wrap_angle(t_s[-1])))
+    # Every sample at its chosen state, in chunks (the transient arrays stay small).
     poses = _sample_poses(res, 0, n, tau)
-    result = evaluate_constraints(machine, poses, alpha[:, None])
-    dexterity = result.dexterity
-    worst = result.worst[:, 0]
-    failing = np.flatnonzero(worst < 0)
+    actuators = np.empty((n, 7))
+    per_sample = {k: np.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
+    for a in range(0, n, 65536):
+        b = min(a + 65536, n)
+        result = evaluate_constraints(machine, poses[a:b], alpha[a:b, None])
+        d = result.dexterity
+        per_sample["kappa_v"][a:b], per_sample["kappa_w"][a:b] = d.kappa_v[:, 0], d.kappa_w[:, 0]
+        per_sample["sigma_min_ja"][a:b] = d.sigma_min_ja[:, 0]
+        per_sample["dex"][a:b] = d.measure(settings.objective)[:, 0]
+        per_sample["worst"][a:b] = result.worst[:, 0]
+        actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
+    failing = np.flatnonzero(per_sample["worst"] < 0)
     infeasible = search_rows(res, failing) if failing.size else []
     resolution = Resolution(
-        settings, res.alphas, res.s, alpha, tau, poses,
-        inverse_kinematics(machine.geometry, poses, alpha[:, None]).actuators[:, 0],
-        dexterity.kappa_v[:, 0], dexterity.kappa_w[:, 0], dexterity.sigma_min_ja[:, 0],
-        dexterity.measure(settings.objective)[:, 0], worst, segments, infeasible,
-        _singular_crossings(res, segments))
+        settings, res.alphas, res.s, alpha, tau, poses, actuators,
+        per_sample["kappa_v"], per_sample["kappa_w"], per_sample["sigma_min_ja"], per_sample["dex"],
+        per_sample["worst"], segments, infeasible, _singular_crossings(res, segments))
     if compare:
         resolution.comparison = compare_baselines(res, segments)
     return resolution
