@@ -121,6 +121,9 @@ class _Timed:
     grid_sd: np.ndarray
     grid_rows: np.ndarray      # (grid,) toolpath row of each gridpoint (fractional where densified)
     binding: np.ndarray        # (grid,) index of the binding limit at each gridpoint
+    executed_at_feed: float = 1.0                 # share of the executed time at the commanded feed
+    executed_slow_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    alpha_ends: tuple = (0.0, 0.0)                # centre-limb angles at the ends (positioning paths)
 
 
 def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> _Timed:
@@ -155,7 +158,8 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
         return lim
 
     alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big], [-big, big]]])
-    first_optimum = None
+    optimum = _optimum_duration(machine, path, s0, feed_limit)
+    binding = None
     window_scale = 1.0
     for attempt in range(10):
         constraints = [constraint.JointVelocityConstraintVarying(velocity_limits),
@@ -167,8 +171,7 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
         sd = np.maximum(sd, 0.0)
         dt_grid = 2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)
         t_grid = np.concatenate([[0.0], np.cumsum(dt_grid)])
-        if first_optimum is None:
-            first_optimum = float(t_grid[-1])
+        if binding is None:                # the limits that bind before any jerk cap
             binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
         samples, duration, jerk_ratio, s_samples = _jerk_limited_samples(
             machine, path, s0, sd, t_grid, rows, settings, final=attempt == 9, window_scale=window_scale)
@@ -194,11 +197,36 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
     speed = np.gradient(sigma_t, dt) if len(sigma_t) > 1 else np.zeros(1)
     k = np.clip(np.searchsorted(s0, s_samples, side="left"), 1, len(s0) - 1)
     at_feed = (feed_limit[k] < 1e11) & (speed >= 0.99 * feed_limit[k])
-    timed = _Timed(samples, first_optimum, duration, s0, sd, np.asarray(rows, dtype=float), binding)
-    timed.executed_at_feed = float(np.mean(at_feed)) if len(at_feed) else 1.0
-    timed.executed_slow_rows = np.unique(np.floor(np.interp(s_samples[~at_feed & (feed_limit[k] < 1e11)],
-                                                            s0, timed.grid_rows) + 1e-9).astype(int))
-    return timed
+    grid_rows = np.asarray(rows, dtype=float)
+    slow = np.unique(np.floor(np.interp(s_samples[~at_feed & (feed_limit[k] < 1e11)], s0, grid_rows)
+                              + 1e-9).astype(int))
+    return _Timed(samples, optimum, duration, s0, sd, grid_rows, binding,
+                  float(np.mean(at_feed)) if len(at_feed) else 1.0, slow)
+
+
+def _optimum_duration(machine, path, s0, feed_limit) -> float:
+    """Duration of the velocity- and acceleration-limited optimum at the full limits (the
+    reference the jerk-limited trajectory is measured against)."""
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    act = machine.actuators
+    big = 1e12
+
+    def limits(x):
+        i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
+        lim = np.full((9, 2), [-big, big])
+        lim[:7, 0], lim[:7, 1] = -act.velocity_max, act.velocity_max
+        lim[7, 1] = feed_limit[i]
+        return lim
+    alim = np.vstack([np.column_stack([-act.acceleration_max, act.acceleration_max]), [[-big, big], [-big, big]]])
+    instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(limits),
+                            constraint.JointAccelerationConstraint(alim)], path, gridpoints=s0,
+                           parametrizer="ParametrizeConstAccel")
+    _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+    if sd is None:
+        return float("nan")
+    sd = np.maximum(sd, 0.0)
+    return float(np.sum(2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)))
 
 
 def _toppra_failure(machine, instance, path, s0, rows) -> RefusedError:
