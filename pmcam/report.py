@@ -163,9 +163,19 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
         "comparison": {name: {k: None if v is None else _num(v) for k, v in metrics.items()}
                        for name, metrics in resolution.comparison.items()},
         "singular_crossings": crossings,
-        "rows": [row_entry(toolpath, r) for r in resolution.infeasible],
+        "rows": [row_entry(toolpath, r) for r in resolution.infeasible
+                 if not r.feasible or _segment_whole(resolution, r.row)],
         "warnings": list(toolpath.warnings),
     }
+
+
+def _segment_whole(resolution: Resolution, row: int) -> bool:
+    """Every knot of the row's segment has a feasible state: a row feasible alone there is
+    cut off from its neighbours. (In a segment broken elsewhere it is only collateral.)"""
+    for seg in resolution.segments:
+        if seg.lo <= row < seg.hi:
+            return bool(np.isfinite(seg.grid.score).any(axis=(1, 2)).all())
+    return False
 
 
 def format_comparison(comparison: dict, unit: str) -> list[str]:
