@@ -219,6 +219,7 @@ class StateGrid:
     score: np.ndarray
     worst: np.ndarray
     dex: np.ndarray
+    circular_tau: bool = True     # False: taus is an arc of the circle (its ends do not meet)
 
 
 class Resolver:
@@ -274,6 +275,8 @@ class Resolver:
         keep = tilt_ok & tors_ok
         if not keep.any():
             keep[:, p // 2] = True           # evaluate something, so reports have values
+        arc, circular = _used_arc(keep.any(axis=0))
+        poses, keep, taus, p = poses[:, arc], keep[:, arc], self.taus[arc], len(arc)
         kk, jj = np.nonzero(keep)
         free_worst = np.full((k, p), -np.inf)
         free_worst[kk, jj] = worst_of_free(self.machine, poses[kk, jj])
@@ -287,15 +290,15 @@ class Resolver:
         dex[kk, jj] = d
         worst[kk, jj] = w
         score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
-        return StateGrid(self.alphas, self.taus, score, worst, dex)
+        return StateGrid(self.alphas, taus, score, worst, dex, circular)
 
-    def floor(self, score) -> float:
+    def floor(self, score, circular_tau=True) -> float:
         """The dexterity floor of a run of knots that all have a feasible state: a share
         of the best minimum a continuous path through feasible states can keep."""
         if self.settings.dexterity_floor == 0 or len(score) == 0:
             return 0.0
         w = np.full(max(len(score) - 1, 0), self.settings.max_cells_per_knot, dtype=np.int64)
-        best = _bottleneck(score, np.isfinite(score), w, w)
+        best = _bottleneck(score, np.isfinite(score), w, w, circular_tau)
         return self.settings.dexterity_floor * float(best) if np.isfinite(best) else 0.0
 
     def solve_knots(self, s_knots, grid: StateGrid):
@@ -308,17 +311,18 @@ class Resolver:
         da = 2 * np.pi / len(self.alphas)
         dt = 2 * np.pi / len(self.taus) if len(self.taus) > 1 else 1.0
         score = grid.score
-        floor = self.floor(score)
+        floor = self.floor(score, grid.circular_tau)
         if floor > 0:
             score = np.where(score >= floor, score, -np.inf)
         wa = np.full(len(ds), self.settings.max_cells_per_knot, dtype=np.int64)
         passable = np.isfinite(grid.score)
-        ia, it, found = _dp(score, passable, weights, a * da * da, b * dt * dt, wa, wa)
+        ct = grid.circular_tau
+        ia, it, found = _dp(score, passable, weights, a * da * da, b * dt * dt, wa, wa, ct)
         if not found and floor > 0:      # the floor disconnects the path: drop it here
-            ia, it, found = _dp(grid.score, passable, weights, a * da * da, b * dt * dt, wa, wa)
+            ia, it, found = _dp(grid.score, passable, weights, a * da * da, b * dt * dt, wa, wa, ct)
             floor = 0.0
         alpha = np.unwrap(self.alphas[ia])
-        tau = np.unwrap(self.taus[it]) if len(self.taus) > 1 else np.zeros(len(ia))
+        tau = np.unwrap(grid.taus[it]) if len(self.taus) > 1 else np.zeros(len(ia))
         return alpha, tau, weights, floor
 
     def refine(self, positions, rotations, pinned, alpha, tau, weights, ds, floor=0.0):
@@ -374,6 +378,25 @@ class Resolver:
         return alpha, tau
 
 
+def _used_arc(used: np.ndarray):
+    """Indices of the shortest arc of a circular grid that covers every used cell, and
+    whether it is the whole circle (then adjacency wraps)."""
+    p = len(used)
+    if used.all() or p == 1:
+        return np.arange(p), p > 1
+    free = ~used
+    # the longest run of unused cells (circularly) is what the arc leaves out
+    doubled = np.concatenate([free, free])
+    best_len, best_end, run = 0, 0, 0
+    for i, f in enumerate(doubled):
+        run = run + 1 if f else 0
+        if run > best_len:
+            best_len, best_end = run, i
+    best_len = min(best_len, p)
+    start = (best_end + 1) % p
+    return (start + np.arange(p - best_len)) % p, False
+
+
 def _trapezoid_weights(ds):
     if len(ds) == 0:
         return np.ones(1)
@@ -386,18 +409,22 @@ def _trapezoid_weights(ds):
 # --- dynamic programming (numba: the loops are sequential along the path) --------------
 
 @njit(cache=True)
-def _window_max_circular(f, through, c, width, out, arg):
+def _window_max_circular(f, through, c, width, out, arg, circular=True):
     """out[x] = max of f[y] - c d(x, y)^2 over cells y reached from x through a contiguous
     run of ``through`` cells (feasible at one knot or the next), at most ``width`` cells
     away, on a circle of len(f) cells; arg[x] the maximising cell (-1 where none)."""
     m = f.size
-    w = min(width, m // 2)
+    w = min(width, m // 2) if circular else width
     for x in range(m):
         best = -np.inf
         bi = -1
         for direction in (1, -1):
             for d in range(0, w + 1):
-                y = (x + direction * d) % m
+                y = x + direction * d
+                if circular:
+                    y = y % m
+                elif y < 0 or y >= m:
+                    break
                 if not through[y]:
                     break
                 if f[y] == -np.inf:
@@ -411,7 +438,7 @@ def _window_max_circular(f, through, c, width, out, arg):
 
 
 @njit(cache=True)
-def _bottleneck(score, passable, wa, wt):
+def _bottleneck(score, passable, wa, wt, circular_t=True):
     """The best achievable minimum of score along a path obeying the transitions of
     :func:`_dp` (max over paths of min over knots): the floor's reference."""
     kn, p, m = score.shape
@@ -424,8 +451,13 @@ def _bottleneck(score, passable, wa, wt):
                     nxt[j, i] = -np.inf
                     continue
                 best = -np.inf
-                for dj in range(-min(wt[k - 1], p // 2), min(wt[k - 1], p // 2) + 1):
-                    jj = (j + dj) % p
+                reach = min(wt[k - 1], p // 2) if circular_t else wt[k - 1]
+                for dj in range(-reach, reach + 1):
+                    jj = j + dj
+                    if circular_t:
+                        jj = jj % p
+                    elif jj < 0 or jj >= p:
+                        continue
                     if not (passable[k - 1, jj, i] or passable[k, jj, i]):
                         continue
                     for direction in (1, -1):
@@ -441,7 +473,7 @@ def _bottleneck(score, passable, wa, wt):
 
 
 @njit(cache=True)
-def _dp(score, passable, weights, ca, cb, wa, wt):
+def _dp(score, passable, weights, ca, cb, wa, wt, circular_t=True):
     """Maximise sum_k w_k score[k, j_k, i_k] - ca[k] d(i_k, i_k+1)^2 - cb[k] d(j_k, j_k+1)^2
     over (torsion j, alpha i) grids, both circular, with |d(i)| <= wa[k], |d(j)| <= wt[k]
     cells per step, moving only through ``passable`` cells (feasible at one of the two
@@ -475,7 +507,7 @@ def _dp(score, passable, weights, ca, cb, wa, wt):
                 for j in range(p):
                     col_in[j] = mid[j, i]
                     col_through[j] = passable[k - 1, j, i] or passable[k, j, i]
-                _window_max_circular(col_in, col_through, cb[k - 1], wt[k - 1], col_out, col_arg)
+                _window_max_circular(col_in, col_through, cb[k - 1], wt[k - 1], col_out, col_arg, circular_t)
             else:
                 col_out[0] = mid[0, i]
                 col_arg[0] = 0
@@ -650,7 +682,7 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> S
     # The DP's own copy of the scores: the grid stays whole for the baselines and reports.
     score = grid.score
     if sign != 0.0 and len(res.taus) > 1:
-        other = np.sign(wrap_angle(res.taus)) == -sign
+        other = np.sign(wrap_angle(grid.taus)) == -sign
         restricted = score.copy()
         restricted[:, other, :] = -np.inf
         if np.isfinite(restricted).any(axis=(1, 2)).all():
@@ -671,10 +703,10 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> S
     # the infeasible knots take the state nearest to feasibility (for reports).
     flat = grid.worst.reshape(k, -1).argmax(axis=1)
     jt, ia = np.unravel_index(flat, grid.worst.shape[1:])
-    alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], res.taus[jt[~feasible]]
+    alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], grid.taus[jt[~feasible]]
     for a, b in _runs(feasible):
         sl = slice(a, b)
-        sub = StateGrid(grid.alphas, grid.taus, score[sl], grid.worst[sl], grid.dex[sl])
+        sub = StateGrid(grid.alphas, grid.taus, score[sl], grid.worst[sl], grid.dex[sl], grid.circular_tau)
         al, ta, weights, floor = res.solve_knots(s_k[sl], sub)
         al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
                             weights, np.diff(s_k[sl]), floor)
@@ -762,7 +794,7 @@ def search_rows(res: Resolver, rows) -> list[RowReport]:
         pick = np.where(feasible, np.where(np.isfinite(grid.score), grid.score, -np.inf).reshape(k, -1).argmax(axis=1),
                         grid.worst.reshape(k, -1).argmax(axis=1))
         jt, ia = np.unravel_index(pick, grid.score.shape[1:])
-        taus = res.taus[jt]
+        taus = grid.taus[jt]
         if res.path.pinned is not None:
             pins = res.path.pinned[chunk]
             taus = np.where(np.isnan(pins), taus, pins)
@@ -820,9 +852,9 @@ def compare_baselines(res: Resolver, segments) -> dict:
         score = seg.grid.score
         flat = np.where(np.isfinite(score), score, -np.inf).reshape(k, -1)
         jt, ia = np.unravel_index(flat.argmax(axis=1), score.shape[1:])
-        choices["greedy"].append((seg, res.alphas[ia], res.taus[jt]))
+        choices["greedy"].append((seg, res.alphas[ia], seg.grid.taus[jt]))
         col = np.where(np.isfinite(score[:, :, fixed_index]), score[:, :, fixed_index], -np.inf)
-        choices["fixed_alpha"].append((seg, np.full(k, res.alphas[fixed_index]), res.taus[col.argmax(axis=1)]))
+        choices["fixed_alpha"].append((seg, np.full(k, res.alphas[fixed_index]), seg.grid.taus[col.argmax(axis=1)]))
         choices["chosen"].append((seg, seg.alpha, seg.tau))
     out = {name: _metrics(res, parts) for name, parts in choices.items()}
     out["fixed_alpha"]["alpha_deg"] = float(np.degrees(res.alphas[fixed_index]))

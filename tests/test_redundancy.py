@@ -229,3 +229,26 @@ def test_a_row_feasible_alone_but_unreached_is_labelled():
         (5, 6, DISCONNECTED), (9, 9, "kappa_v")]
     assert groups[1]["worst_by"] == pytest.approx(0.05)
     assert [g["first_row"] for g in row_ranges(entries)] == [9]
+
+
+@pytest.mark.parametrize("used, arc, circular", [
+    ([1, 1, 1, 1], [0, 1, 2, 3], True),
+    ([0, 1, 1, 0, 0, 0], [1, 2], False),
+    ([1, 0, 0, 0, 1, 1], [4, 5, 0], False),            # the arc may cross the seam
+    ([1, 0, 1, 0, 0, 0], [0, 1, 2], False),            # gaps inside the arc stay in it
+], ids=["all", "middle", "across-seam", "with-gap"])
+def test_used_arc(used, arc, circular):
+    from pmcam.redundancy import _used_arc
+    got, wraps = _used_arc(np.array(used, dtype=bool))
+    assert got.tolist() == arc and wraps is circular
+
+
+def test_dp_does_not_wrap_a_torsion_arc():
+    """On an arc of torsions (not the whole circle) the two ends are not neighbours."""
+    score = np.full((2, 5, 4), -np.inf)
+    score[0, 0, :] = 1.0                      # start at one end of the arc
+    score[1, 4, :] = 1.0                      # the other end: adjacent only if it wrapped
+    w = np.full(1, 1, dtype=np.int64)
+    passable = np.isfinite(score)
+    assert _dp(score, passable, np.ones(2), np.zeros(1), np.zeros(1), w, w, True)[2]
+    assert not _dp(score, passable, np.ones(2), np.zeros(1), np.zeros(1), w, w, False)[2]
