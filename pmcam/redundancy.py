@@ -326,8 +326,9 @@ class Resolver:
         return alpha, tau, weights, floor
 
     def refine(self, positions, rotations, pinned, alpha, tau, weights, ds, floor=0.0):
-        """Coordinate ascent on the knot values, alternating even and odd knots, with a step
-        halving from one grid cell; only feasible candidates are taken."""
+        """Coordinate ascent on the knot values, alternating even and odd knots and, for
+        five-axis input, alpha (at a fixed pose) and tau, with a step halving from one grid
+        cell; only feasible candidates above the dexterity floor are taken."""
         k = len(alpha)
         if k == 0:
             return alpha, tau
@@ -341,40 +342,44 @@ class Resolver:
             scale = 0.5 ** r
             for parity in (0, 1):
                 idx = np.arange(parity, k, 2)
-                if five:
-                    oa, ot = np.meshgrid(offsets * da * scale, offsets * dt * scale, indexing="ij")
-                    oa, ot = oa.ravel(), ot.ravel()
-                else:
-                    oa, ot = offsets * da * scale, np.zeros(len(offsets))
-                cand_a = alpha[idx, None] + oa[None, :]
-                cand_t = tau[idx, None] + ot[None, :]
-                if pinned is not None:
-                    fixed = ~np.isnan(pinned[idx])
-                    cand_t[fixed] = pinned[idx][fixed, None]
-                c = cand_a.shape[1]
-                poses = self.path.platform_poses(
-                    np.repeat(positions[idx], c, 0), np.repeat(rotations[idx], c, 0), cand_t.ravel())
-                d, w = evaluate_states(self.machine, poses, cand_a.reshape(-1, 1), self.settings.objective)
-                d, w = d.reshape(len(idx), c), w.reshape(len(idx), c)
-                obj = weights[idx, None] * d
-                for side in (-1, 1):
-                    nb = idx + side
-                    ok = (nb >= 0) & (nb < k)
-                    coef_a = np.zeros(len(idx))
-                    coef_b = np.zeros(len(idx))
-                    step_index = np.where(side < 0, nb, idx)[ok]
-                    coef_a[ok] = a[step_index]
-                    coef_b[ok] = b[step_index]
-                    na = np.where(ok, alpha[np.clip(nb, 0, k - 1)], 0.0)
-                    nt = np.where(ok, tau[np.clip(nb, 0, k - 1)], 0.0)
-                    obj -= coef_a[:, None] * (cand_a - na[:, None]) ** 2
-                    if five:
-                        obj -= coef_b[:, None] * (cand_t - nt[:, None]) ** 2
-                obj = np.where((w >= 0) & (d >= floor), obj, -np.inf)
-                best = np.argmax(obj, axis=1)
-                take = np.isfinite(obj[np.arange(len(idx)), best])
-                alpha[idx[take]] = cand_a[take, best[take]]
-                tau[idx[take]] = cand_t[take, best[take]]
+                # alpha at a fixed pose (five angles, one pose a knot: cheap), then tau
+                for which in (("alpha", "tau") if five else ("alpha",)):
+                    if which == "alpha":
+                        cand_a = alpha[idx, None] + offsets[None, :] * da * scale
+                        cand_t = np.repeat(tau[idx, None], len(offsets), axis=1)
+                        poses = self.path.platform_poses(positions[idx], rotations[idx],
+                                                         tau[idx] if five else None)
+                        d, w = evaluate_states(self.machine, poses, cand_a, self.settings.objective)
+                    else:
+                        cand_t = tau[idx, None] + offsets[None, :] * dt * scale
+                        if pinned is not None:
+                            fixed = ~np.isnan(pinned[idx])
+                            cand_t[fixed] = pinned[idx][fixed, None]
+                        cand_a = np.repeat(alpha[idx, None], len(offsets), axis=1)
+                        c = len(offsets)
+                        poses = self.path.platform_poses(np.repeat(positions[idx], c, 0),
+                                                         np.repeat(rotations[idx], c, 0), cand_t.ravel())
+                        d, w = evaluate_states(self.machine, poses, cand_a.reshape(-1, 1), self.settings.objective)
+                        d, w = d.reshape(len(idx), c), w.reshape(len(idx), c)
+                    obj = weights[idx, None] * d
+                    for side in (-1, 1):
+                        nb = idx + side
+                        ok = (nb >= 0) & (nb < k)
+                        coef_a = np.zeros(len(idx))
+                        coef_b = np.zeros(len(idx))
+                        step_index = np.where(side < 0, nb, idx)[ok]
+                        coef_a[ok] = a[step_index]
+                        coef_b[ok] = b[step_index]
+                        na = np.where(ok, alpha[np.clip(nb, 0, k - 1)], 0.0)
+                        nt = np.where(ok, tau[np.clip(nb, 0, k - 1)], 0.0)
+                        obj -= coef_a[:, None] * (cand_a - na[:, None]) ** 2
+                        if five:
+                            obj -= coef_b[:, None] * (cand_t - nt[:, None]) ** 2
+                    obj = np.where((w >= 0) & (d >= floor), obj, -np.inf)
+                    best = np.argmax(obj, axis=1)
+                    take = np.isfinite(obj[np.arange(len(idx)), best])
+                    alpha[idx[take]] = cand_a[take, best[take]]
+                    tau[idx[take]] = cand_t[take, best[take]]
         return alpha, tau
 
 
