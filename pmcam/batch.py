@@ -66,28 +66,23 @@ def run_batch(toolpaths, out_dir, options: PlanOptions, jobs: int | None = None,
         from distributed import Client
         with Client(scheduler) as client:
             futures = client.map(plan_job, [t for t, _ in tasks], [o for _, o in tasks], pure=False)
-            rows = []
-            for future in futures:
-                rows.append(future.result())
-                if progress:
-                    progress(len(rows), len(tasks))
-            return rows
+            return _collect((f.result() for f in futures), len(tasks), progress)
     jobs = jobs or os.cpu_count() or 1
     if jobs == 1 or len(tasks) == 1:
-        rows = []
-        for t, o in tasks:
-            rows.append(plan_job(t, o))
-            if progress:
-                progress(len(rows), len(tasks))
-        return rows
+        return _collect((plan_job(t, o) for t, o in tasks), len(tasks), progress)
     with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as pool:
         futures = [pool.submit(plan_job, t, o) for t, o in tasks]
-        rows = []
-        for f in futures:
-            rows.append(f.result())
-            if progress:
-                progress(len(rows), len(tasks))
-        return rows
+        return _collect((f.result() for f in futures), len(tasks), progress)
+
+
+def _collect(results, total: int, progress) -> list[dict]:
+    """Rows in the order given, reporting progress as each one arrives."""
+    rows = []
+    for row in results:
+        rows.append(row)
+        if progress:
+            progress(len(rows), total)
+    return rows
 
 
 def write_summary(path, rows: list[dict]) -> None:

@@ -462,20 +462,25 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
     max_dev = 0.0
     densified = 0
     current_q, current_pose, current_alpha, current_row = rest_q, machine.rest_pose, machine.rest_alpha, None
+
+    def position(start_q, start_pose, start_alpha, from_row, end_q, end_pose, end_alpha, to_row):
+        """A positioning move between two configurations (rows 0-based; None: rest)."""
+        source = "the rest configuration" if from_row is None else f"row {from_row + 1}"
+        target = "rest" if to_row is None else f"row {to_row + 1}"
+        label = f"the positioning move from {source} to {target}"
+        move, replaced, optimum = _positioning(machine, start_q, start_pose, start_alpha, end_q, end_pose,
+                                               end_alpha, settings, resolution.settings, label)
+        parts.append(move)
+        moves.append(MoveReport("positioning", from_row, to_row, float(move.t[-1]), optimum, replaced))
+        if replaced:
+            warnings.append(f"{label} would leave the workspace in joint space; it follows a path "
+                            "through feasible poses instead")
     for seg in resolution.segments:
         lo, hi = seg.lo, seg.hi
         # positioning move to the segment's first row
         target_q = resolution.actuators[lo]
-        source = "the rest configuration" if current_row is None else f"row {current_row + 1}"
-        move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha,
-                                               target_q, resolution.poses[lo], resolution.alpha[lo],
-                                               settings, resolution.settings,
-                                               f"the positioning move from {source} to row {lo + 1}")
-        parts.append(move)
-        moves.append(MoveReport("positioning", current_row, lo, float(move.t[-1]), optimum, replaced))
-        if replaced:
-            warnings.append(f"the positioning move to row {lo + 1} would leave the workspace in joint "
-                            "space; it follows a straight path through feasible poses instead")
+        position(current_q, current_pose, current_alpha, current_row,
+                 target_q, resolution.poses[lo], resolution.alpha[lo], lo)
         if hi - lo >= 2:
             timed, dev, added = _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings)
             max_dev = max(max_dev, dev)
@@ -489,14 +494,8 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
             reductions.extend(reds)
         current_q, current_pose, current_alpha, current_row = (
             resolution.actuators[hi - 1], resolution.poses[hi - 1], resolution.alpha[hi - 1], hi - 1)
-    move, replaced, optimum = _positioning(machine, current_q, current_pose, current_alpha, rest_q,
-                                           machine.rest_pose, machine.rest_alpha, settings, resolution.settings,
-                                           f"the positioning move from row {current_row + 1} back to rest")
-    parts.append(move)
-    moves.append(MoveReport("positioning", current_row, None, float(move.t[-1]), optimum, replaced))
-    if replaced:
-        warnings.append(f"the positioning move from row {current_row + 1} back to rest would leave the "
-                        "workspace in joint space; it follows a path through feasible poses instead")
+    position(current_q, current_pose, current_alpha, current_row,
+             rest_q, machine.rest_pose, machine.rest_alpha, None)
     samples = Samples.concatenate(parts)
     if max_dev > settings.tolerance:
         raise RefusedError(f"the TCP leaves the programmed path by {max_dev:.3g} "
