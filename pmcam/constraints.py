@@ -121,9 +121,7 @@ class ConstraintValues:
         return out
 
     def _normalise(self, values, index):
-        index = list(index)
-        out = _SIGN[index] * (self.limits[index] - values) / self.scales[index]
-        return np.where(np.isnan(out), -np.inf, out)
+        return _normalised(values, list(index), self.limits, self.scales)
 
     @property
     def margins(self) -> np.ndarray:
@@ -217,9 +215,13 @@ def alpha_free_values(machine: Machine, poses, platform=None) -> np.ndarray:
 
 def normalised_free(machine: Machine, free: np.ndarray) -> np.ndarray:
     """Normalised margins (n, len(ALPHA_FREE)) of alpha-free values; -inf where undefined."""
-    limits, scales = constraint_limits(machine)
-    index = list(ALPHA_FREE)
-    out = _SIGN[index] * (limits[index] - free) / scales[index]
+    return _normalised(free, list(ALPHA_FREE), *constraint_limits(machine))
+
+
+def _normalised(values, index, limits, scales):
+    """Normalised margins of ``values`` (..., len(index)) of the constraints ``index``:
+    positive inside the limit, in units of each constraint's scale; -inf where undefined."""
+    out = _SIGN[index] * (limits[index] - values) / scales[index]
     return np.where(np.isnan(out), -np.inf, out)
 
 

@@ -35,8 +35,6 @@ from .machine import Geometry
 #: J_a counts as singular when sigma_min(J_a) <= SINGULAR_RATIO * sigma_max(J_a).
 SINGULAR_RATIO = 1e-9
 
-INDEX_NAMES = ("det_jtheta5", "sigma_min_jtheta", "sigma_min_ja", "kappa_v", "kappa_w")
-
 
 @dataclass(frozen=True)
 class Dexterity:

@@ -71,8 +71,7 @@ SCHEMAS = {
         "tcp_speed": {"type": "number"}, "cutting": {"type": "boolean"}}},
 }
 
-LOG_WARNING = 3
-LOG_INFO = 2
+LOG_WARNING = 3                  # foxglove.Log level
 
 
 @dataclass(frozen=True)
@@ -223,7 +222,7 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
 
     def messages():
         first = base + int(round(float(samples.t[0]) * 1e9))
-        for k, text in enumerate(warnings):
+        for text in warnings:
             yield first, "/log", {"timestamp": _stamp(first), "level": LOG_WARNING, "message": text,
                                   "name": "pmcam", "file": "", "line": 0}
 

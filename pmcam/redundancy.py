@@ -106,7 +106,8 @@ class PathPoses:
             self.pinned = (toolpath.torsion if toolpath.torsion is not None
                            else np.full(len(toolpath), np.nan))
         else:
-            self.rotations = toolpath.tool_rotations()
+            e = toolpath.euler
+            self.rotations = zyz_to_matrix(e[:, 0], e[:, 1], e[:, 2])
             self.pinned = None
 
     def arc_length(self) -> np.ndarray:

@@ -365,7 +365,7 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
     g = machine.geometry
     idx = np.unique(np.append(np.arange(0, len(samples.t), step), len(samples.t) - 1))
     guess = np.asarray(start_pose, dtype=float)
-    for j, i in enumerate(idx):
+    for i in idx:
         frac = i / max(len(samples.t) - 1, 1)
         fk = forward_kinematics(g, samples.position[i:i + 1], guess)
         if not fk.converged[0]:

@@ -11,6 +11,9 @@ Formats are those of spec/interfaces.md. A :class:`Toolpath` holds n rows:
 - ``rapid`` : (n,) True where the row is reached by a positioning move.
 - ``lines`` : (n,) the file line of each row (1-based).
 
+The tool frames these describe, with the torsion of five-axis input as the planner's
+free parameter, are built in :class:`pmcam.redundancy.PathPoses`.
+
 Readers stream the file line by line into typed arrays, so a million-row file costs a
 few tens of MB, and stop at the first unusable value with a :class:`ToolpathError`
 naming file, line and column.
@@ -28,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ToolpathError
-from .frames import axis_to_tilt_azimuth, zyz_to_matrix
 from .machine import LENGTH_UNITS_M, Machine
 
 
@@ -51,36 +53,6 @@ class Toolpath:
     def five_axis(self) -> bool:
         """True when the torsion about the tool axis is free for the planner to choose."""
         return self.axes is not None
-
-    @property
-    def tool_axes(self) -> np.ndarray:
-        """(n, 3) unit tool axes in the workpiece frame."""
-        if self.axes is not None:
-            return self.axes
-        return zyz_to_matrix(self.euler[:, 0], self.euler[:, 1], self.euler[:, 2])[:, :, 2]
-
-    def tool_rotations(self, tool_torsion=None) -> np.ndarray:
-        """(n, 3, 3) tool frames in the workpiece frame.
-
-        Six-axis input: the given ZYZ angles. Five-axis input: ``Rz(phi) Ry(theta)
-        Rz(tau - phi)`` with theta, phi of the axis and tau the tool torsion (rad; (n,) or
-        scalar; the pinned torsion where the file gives one, else 0).
-        """
-        if self.euler is not None:
-            return zyz_to_matrix(self.euler[:, 0], self.euler[:, 1], self.euler[:, 2])
-        theta, phi = axis_to_tilt_azimuth(self.axes)
-        tau = np.zeros(len(self)) if tool_torsion is None else np.broadcast_to(tool_torsion, (len(self),))
-        if self.torsion is not None:
-            tau = np.where(np.isnan(self.torsion), tau, self.torsion)
-        return zyz_to_matrix(phi, theta, tau - phi)
-
-    def tool_transforms(self, tool_torsion=None) -> np.ndarray:
-        """(n, 4, 4) tool frames in the workpiece frame (see :meth:`tool_rotations`)."""
-        out = np.zeros((len(self), 4, 4))
-        out[:, :3, :3] = self.tool_rotations(tool_torsion)
-        out[:, :3, 3] = self.positions
-        out[:, 3, 3] = 1.0
-        return out
 
 
 def unit_scale(units: str | None, machine: Machine) -> float:
