@@ -2,8 +2,8 @@
 
 import click
 
-from .options import (load_inputs, machine_option, resolution_options, settings_from,
-                      toolpath_argument, units_option, work_offset_option)
+from .options import (machine_option, resolution_options, toolpath_argument, units_option,
+                      work_offset_option)
 
 
 @click.command("check")
@@ -23,13 +23,16 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
     torsion within the limit) satisfies every constraint. Exit status 1 when any pose
     is infeasible.
     """
+    from pmcam.plan import PlanOptions, load_inputs
     from pmcam.redundancy import Resolver, resolve
     from pmcam.report import check_report, format_ranges, row_ranges, write_json
 
-    m, path = load_inputs(machine, work_offset, toolpath, units)
+    options = PlanOptions(machine=machine, work_offset=work_offset, units=units, objective=objective,
+                          smoothness=smoothness, torsion_weight=torsion_weight, dexterity_floor=dexterity_floor)
+    m, path = load_inputs(toolpath, options)
     for warning in path.warnings:
         click.echo(f"pmcam: warning: {warning}", err=True)
-    settings = settings_from(objective, smoothness, torsion_weight, dexterity_floor)
+    settings = options.resolution_settings()
     resolution = resolve(m, path, settings, compare=False)
     report = check_report(m, path, Resolver(m, path, settings), resolution, all_rows=all_rows)
     if json_path:

@@ -42,19 +42,3 @@ def resolution_options(f):
     f = click.option("--dexterity-floor", type=click.FloatRange(0, 1), default=0.9, show_default=True,
                      help="Keep at least this share of the best achievable minimum dexterity.")(f)
     return f
-
-
-def load_inputs(machine, work_offset, toolpath, units):
-    """Machine (with the work offset applied) and toolpath, or an InputError."""
-    from pmcam.machine import load_machine
-    from pmcam.toolpath import read_toolpath
-    m = load_machine(machine)
-    if work_offset is not None:
-        m = m.with_work_offset(work_offset)
-    return m, read_toolpath(toolpath, m, units)
-
-
-def settings_from(objective, smoothness, torsion_weight, dexterity_floor):
-    from pmcam.redundancy import ResolutionSettings
-    return ResolutionSettings(objective=objective, smoothness=smoothness,
-                              torsion_weight=torsion_weight, dexterity_floor=dexterity_floor)

@@ -37,6 +37,10 @@ class PlanOptions:
     plot: str | None = None
     command: str = "pmcam plan"
 
+    def resolution_settings(self) -> ResolutionSettings:
+        return ResolutionSettings(objective=self.objective, smoothness=self.smoothness,
+                                  torsion_weight=self.torsion_weight, dexterity_floor=self.dexterity_floor)
+
 
 @dataclass
 class PlanOutcome:
@@ -49,17 +53,19 @@ class PlanOutcome:
     warnings: list = field(default_factory=list)
 
 
-def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
-    """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
-    refused on its merits comes back with status "refused" (and its report)."""
+def load_inputs(toolpath_path, options: PlanOptions):
+    """The machine (with the work offset applied) and the toolpath, or an InputError."""
     machine = load_machine(options.machine)
     if options.work_offset is not None:
         machine = machine.with_work_offset(options.work_offset)
-    toolpath = read_toolpath(toolpath_path, machine, options.units)
-    settings = ResolutionSettings(objective=options.objective, smoothness=options.smoothness,
-                                  torsion_weight=options.torsion_weight,
-                                  dexterity_floor=options.dexterity_floor)
-    resolution = resolve(machine, toolpath, settings)
+    return machine, read_toolpath(toolpath_path, machine, options.units)
+
+
+def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
+    """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
+    refused on its merits comes back with status "refused" (and its report)."""
+    machine, toolpath = load_inputs(toolpath_path, options)
+    resolution = resolve(machine, toolpath, options.resolution_settings())
     report = plan_report(machine, toolpath, resolution)
     outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
                           warnings=list(toolpath.warnings))
