@@ -132,3 +132,16 @@ def rotation_about_axis(axes, angles):
     cross[..., 2, 0], cross[..., 2, 1] = -ky, kx
     outer = axes[..., :, None] * axes[..., None, :]
     return c * np.eye(3) + s * cross + (1.0 - c) * outer
+
+
+def interpolate_pose(start, end, u: float) -> np.ndarray:
+    """The pose (6,) a share ``u`` of the way from pose ``start`` to ``end`` (6,): position
+    linearly, orientation along the rotation's geodesic (never by averaging Euler angles,
+    which breaks where an angle wraps)."""
+    from scipy.spatial.transform import Rotation, Slerp
+    a, b = poses_to_transforms(np.asarray(start, dtype=float)), poses_to_transforms(np.asarray(end, dtype=float))
+    rot = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([a[:3, :3], b[:3, :3]])))([u]).as_matrix()[0]
+    out = np.eye(4)
+    out[:3, :3] = rot
+    out[:3, 3] = (1.0 - u) * a[:3, 3] + u * b[:3, 3]
+    return transforms_to_poses(out)

@@ -37,7 +37,7 @@ import numpy as np
 
 from .constraints import evaluate_constraints
 from .errors import RefusedError
-from .frames import poses_to_transforms, transforms_to_poses
+from .frames import interpolate_pose, poses_to_transforms, transforms_to_poses
 from .kinematics import forward_kinematics, inverse_kinematics
 from .machine import ACTUATOR_NAMES, Machine
 from .redundancy import Resolution, Resolver, ResolutionSettings, resolve
@@ -370,7 +370,7 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
         fk = forward_kinematics(g, samples.position[i:i + 1], guess)
         if not fk.converged[0]:
             # restart from the straight-line pose guess once before giving up
-            guess2 = (1 - frac) * np.asarray(start_pose) + frac * np.asarray(end_pose)
+            guess2 = interpolate_pose(start_pose, end_pose, frac)
             fk = forward_kinematics(g, samples.position[i:i + 1], guess2)
             if not fk.converged[0]:
                 return False, int(i), "forward kinematics: " + fk.reason[0]

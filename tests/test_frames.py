@@ -59,3 +59,17 @@ def test_axis_to_tilt_azimuth_inverts_third_column():
     theta, phi = axis_to_tilt_azimuth(axes)
     np.testing.assert_allclose(theta, poses[:, 4], atol=1e-12)
     np.testing.assert_allclose(np.cos(phi - poses[:, 3]), 1.0, atol=1e-12)
+
+
+def test_interpolate_pose_follows_the_geodesic_across_the_wrap():
+    from pmcam.frames import interpolate_pose
+    a = np.array([0.0, 0.0, 2.0, np.radians(170), 0.5, np.radians(-170)])
+    b = np.array([0.2, 0.0, 2.0, np.radians(-170), 0.5, np.radians(170)])
+    mid = interpolate_pose(a, b, 0.5)
+    np.testing.assert_allclose(mid[:3], [0.1, 0.0, 2.0])
+    ra, rb, rm = (zyz_to_matrix(*p[3:]) for p in (a, b, mid))
+    # halfway: equal rotation angles from both ends, each half of the whole turn
+    angle = lambda r1, r2: np.arccos(np.clip((np.trace(r1.T @ r2) - 1) / 2, -1, 1))
+    assert angle(ra, rm) == pytest.approx(angle(rm, rb), abs=1e-12)
+    assert angle(ra, rm) == pytest.approx(angle(ra, rb) / 2, abs=1e-12)
+    np.testing.assert_allclose(interpolate_pose(a, b, 0.0), a, atol=1e-12)
