@@ -84,18 +84,15 @@ def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
 def check_report(machine: Machine, toolpath: Toolpath, resolver: Resolver,
                  resolution: Resolution, all_rows: bool = False) -> dict:
     """The ``pmcam check`` report: every pose, feasible when some state satisfies all."""
-    if all_rows:
-        rows = search_rows(resolver, np.arange(len(toolpath)))
-    else:
-        # A row the smooth plan already satisfies is feasible; the others get a full search.
-        rows = [r for r in resolution.infeasible if not r.feasible] if resolution.infeasible else []
+    # A row the smooth plan satisfies is feasible; the plan's failing rows had a full
+    # search (resolution.infeasible), every row has one with all_rows.
+    rows = search_rows(resolver, np.arange(len(toolpath))) if all_rows else resolution.infeasible
     infeasible = [r for r in rows if not r.feasible]
-    n_bad = len(infeasible) if not all_rows else sum(not r.feasible for r in rows)
     return {
         "toolpath": toolpath.source,
         "machine": machine.name,
         "poses": len(toolpath),
-        "feasible": len(toolpath) - n_bad,
+        "feasible": len(toolpath) - len(infeasible),
         "rows": [row_entry(toolpath, r) for r in (rows if all_rows else infeasible)],
         "warnings": list(toolpath.warnings),
     }
