@@ -7,12 +7,25 @@ import numpy as np
 from .report import atomic_output
 
 
-def performance_map(resolution, toolpath, path) -> None:
-    """Path length s (x) against alpha (y, deg), the best dexterity over torsion as colour,
-    infeasible cells masked (grey), and the chosen alpha drawn over it. PNG at ``path``."""
+def _pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (imported only when plotting)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path) -> None:
+    """The figure as PNG at ``path``, written atomically, then released."""
+    with atomic_output(path, "wb") as handle:
+        fig.savefig(handle, format="png")
+    _pyplot().close(fig)
+
+
+def performance_map(resolution, toolpath, path) -> None:
+    """Path length s (x) against alpha (y, deg), the best dexterity over torsion as colour,
+    infeasible cells masked (grey), and the chosen alpha drawn over it. PNG at ``path``."""
+    plt = _pyplot()
 
     alphas = np.degrees(resolution.alphas_grid)
     fig, ax = plt.subplots(figsize=(10, 4.5), dpi=110)
@@ -35,16 +48,12 @@ def performance_map(resolution, toolpath, path) -> None:
     if image is not None:
         fig.colorbar(image, ax=ax, label=resolution.settings.objective)
     fig.tight_layout()
-    with atomic_output(path, "wb") as handle:
-        fig.savefig(handle, format="png")
-    plt.close(fig)
+    _save(fig, path)
 
 
 def dexterity_maps(maps, path) -> None:
     """The paper's Figure 3: max kappa_v and max kappa_w over x, y, one row per height."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, axes = plt.subplots(len(maps), 2, figsize=(10, 4.2 * len(maps)), dpi=100, squeeze=False)
     for row, dmap in zip(axes, maps):
@@ -57,17 +66,13 @@ def dexterity_maps(maps, path) -> None:
             ax.set_ylabel("y")
             fig.colorbar(image, ax=ax)
     fig.tight_layout()
-    with atomic_output(path, "wb") as handle:
-        fig.savefig(handle, format="png")
-    plt.close(fig)
+    _save(fig, path)
 
 
 def workspace_3d(result, path) -> None:
     """The paper's Figure 4: position cells with a feasible orientation, adaptive alpha in
     colour by the share of feasible orientations, fixed-alpha cells outlined."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     share = result.adaptive.mean(axis=1)
     keep = share > 0
@@ -87,17 +92,13 @@ def workspace_3d(result, path) -> None:
     ax.set_title("feasible workspace (adaptive centre limb); colour: share of orientations")
     fig.colorbar(sc, ax=ax, shrink=0.6, label="share of sampled orientations feasible")
     fig.tight_layout()
-    with atomic_output(path, "wb") as handle:
-        fig.savefig(handle, format="png")
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plan_plot_from_log(log_path, machine, path) -> None:
     """Actuator positions, velocities and accelerations over time with their limits drawn,
     dexterity and alpha along the path, and commanded against actual feed, from a log."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     from .log import iter_messages
     from .machine import LENGTH_UNITS_M
@@ -143,6 +144,4 @@ def plan_plot_from_log(log_path, machine, path) -> None:
     axes[4].set_xlabel("time (s)")
     axes[4].legend(fontsize=8)
     fig.tight_layout()
-    with atomic_output(path, "wb") as handle:
-        fig.savefig(handle, format="png")
-    plt.close(fig)
+    _save(fig, path)
