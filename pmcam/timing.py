@@ -14,12 +14,15 @@ samples:
 
     |q_i'(s) s_dot| <= v_i,   |q_i'(s) s_ddot + q_i''(s) s_dot^2| <= a_i,   sigma'(s) s_dot <= f(s)
 
-Jerk. The optimum's acceleration jumps. A moving average of ``s_dot(t)`` over
-``T = max_i a_i / j_i`` (the classic FIR jerk limiter) keeps the path exactly (only the
-timing changes) and lengthens a segment by about T. The limits are then verified on the
-sampled output (finite differences): a jerk excess widens the window (up to a fifth of
-the segment), any other excess slows the segment uniformly (velocity by k,
-acceleration by k^2, jerk by k^3), until all hold.
+Jerk. Actuator i's jerk along the path is s_dot (q_i''' x + 1.5 q_i'' x' + 0.5 q_i' x'')
+with x = s_dot^2 a function of s. A linear program over x and x' at the gridpoints (x a
+C1 piecewise quadratic, so the acceleration is continuous) keeps it within the limits,
+below the TOPP-RA optimum, linearised at the optimum and then at its own solution
+(:func:`_jerk_lp`), in pieces between the path's corners, where the optimum stops
+anyway. The samples come from that exact profile (quadrature and Newton's method) and
+are checked against every limit by finite differences; a limit that a sample exceeds is
+tightened around it and the program solved again. The last resort slows the whole
+segment uniformly (velocity by k, acceleration by k^2, jerk by k^3).
 
 Positioning moves (ruckig): jerk-limited, time-synchronised moves of all seven actuators
 between rest positions, checked along the way by forward kinematics against every
@@ -49,8 +52,9 @@ class TimingSettings:
     feed: float | None = None          # length units per minute; None: the file's, else the machine's
     tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
     rate: float = 1000.0               # output samples per second
-    margin: float = 0.9                # share of each velocity and acceleration limit toppra may use
+    margin: float = 0.98               # share of each velocity, acceleration and jerk limit planned for
     check_step: float = 0.005          # seconds between checks of a positioning move
+    jerk_iterations: int = 5           # re-linearisations of the jerk rows (see _jerk_lp)
 
 
 @dataclass
@@ -131,77 +135,105 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
     arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
     none), rows (k,) toolpath rows of the samples (for reports).
 
-    A ninth, virtual DOF (s itself, derivative 1) carries a cap on s_dot that starts
-    unbounded; where the jerk-limited samples exceed a jerk limit, the cap is lowered
-    around those samples (by the cube root of the excess) and TOPP-RA runs again, so the
-    path slows only where jerk binds."""
+    TOPP-RA gives the velocity- and acceleration-limited optimum (within the margins);
+    a linear program below it adds the jerk limits (:func:`_jerk_lp`); the profile is
+    sampled with a continuous s_ddot (:func:`_profile_samples`) and every limit is checked
+    on the samples. Where a sample exceeds a limit, that limit is tightened at the
+    gridpoints around it by the excess and the program solved again; after a few rounds
+    the profile is slowed uniformly until every limit holds."""
     import toppra as ta
     import toppra.algorithm as algo
     import toppra.constraint as constraint
+    from scipy.interpolate import CubicSpline
 
     ta.setup_logging("WARNING")
     act = machine.actuators
     s0 = s - s[0]
     path = ta.SplineInterpolator(s0, np.column_stack([q, sigma, s0]))
+    cspl = CubicSpline(s0, q)            # the same spline as toppra's, with its third derivative
     vmax = act.velocity_max * settings.margin
     amax = act.acceleration_max * settings.margin
     big = 1e12
     feed_limit = np.where(np.isfinite(feed), feed, big)
-    cap = np.full(len(s0), big)
 
     def velocity_limits(x):
         i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
-        lim = np.empty((9, 2))
+        lim = np.full((9, 2), [-big, big])
         lim[:7, 0], lim[:7, 1] = -vmax, vmax
-        lim[7] = (-big, feed_limit[i])
-        lim[8] = (-big, min(cap[i - 1], cap[i]))
+        lim[7, 1] = feed_limit[i]
         return lim
 
     alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big], [-big, big]]])
     optimum = _optimum_duration(machine, path, s0, feed_limit)
-    binding = None
-    window_scale = 1.0
-    for attempt in range(10):
-        constraints = [constraint.JointVelocityConstraintVarying(velocity_limits),
-                       constraint.JointAccelerationConstraint(alim)]
-        instance = algo.TOPPRA(constraints, path, gridpoints=s0, parametrizer="ParametrizeConstAccel")
-        _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
-        if sd is None or not np.all(np.isfinite(sd)):
-            raise _toppra_failure(machine, instance, path, s0, rows)
-        sd = np.maximum(sd, 0.0)
-        dt_grid = 2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)
-        t_grid = np.concatenate([[0.0], np.cumsum(dt_grid)])
-        if binding is None:                # the limits that bind before any jerk cap
-            binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
-        samples, duration, jerk_ratio, s_samples = _jerk_limited_samples(
-            machine, path, s0, sd, t_grid, rows, settings, final=attempt == 9, window_scale=window_scale)
-        if jerk_ratio is None:
+    instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(velocity_limits),
+                            constraint.JointAccelerationConstraint(alim)], path, gridpoints=s0,
+                           parametrizer="ParametrizeConstAccel")
+    _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+    if sd is None or not np.all(np.isfinite(sd)):
+        raise _toppra_failure(machine, instance, path, s0, rows)
+    sd = np.maximum(sd, 0.0)
+    binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
+    xbar = sd ** 2
+    n = len(s0)
+    acc = np.tile(amax, (n, 1))
+    jerk = np.tile(act.jerk_max * settings.margin, (n, 1))
+    for attempt in range(6):
+        pieces = _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, settings.jerk_iterations)
+        t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate)
+        position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t, settings.rate)
+        worst = ratios.max(axis=1)
+        if worst.max() <= 1.0:
             break
-        # Jerk too high while cruising: lower the cap there. On the ramps (slow s_dot) a
-        # lower cap would not help; a wider filter window does.
-        over = jerk_ratio > 1.0
-        sd_at = np.interp(s_samples, s0, sd)
-        cruising = over & (sd_at >= 0.3 * sd.max())
-        if (over & ~cruising).any():
-            window_scale *= float(jerk_ratio[over & ~cruising].max()) * 1.02
-        if cruising.any():
-            at = np.searchsorted(s0, s_samples[cruising])
-            factor = jerk_ratio[cruising] ** (-1.0 / 3.0) * 0.97
-            spread = max(2, len(s0) // 100)
-            for i, f, v in zip(at, factor, sd_at[cruising]):
-                a, b = max(0, i - spread), min(len(s0), i + spread + 1)
-                cap[a:b] = np.minimum(cap[a:b], v * f)
+        # tighten the limit that a sample exceeds at the gridpoints on either side of it
+        over = np.flatnonzero(worst > 1.0)
+        k = np.clip(np.searchsorted(s0, s_t[over]), 1, n - 1)
+        for col, limit in ((0, xbar), (1, acc), (2, jerk)):
+            hit = ratios[over, col] > 1.0
+            f = 0.97 / ratios[over, col][hit]
+            for kk in (k[hit] - 1, k[hit]):
+                np.minimum.at(limit, kk, limit[kk] * (f ** 2 if col == 0 else f[:, None]))
+    else:
+        # the last resort: slow the whole profile (velocity by c, acceleration by c^2, jerk by c^3)
+        c = 1.0
+        for _ in range(20):
+            c *= max(ratios[:, 0].max(), math.sqrt(ratios[:, 1].max()), ratios[:, 2].max() ** (1 / 3)) * 1.01
+            t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate, c)
+            position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t,
+                                                                         settings.rate)
+            if ratios.max() <= 1.0:
+                break
+    samples = Samples(t, position, velocity, acceleration, np.interp(s_t, s0, rows))
+    duration = float(t[-1])
     # what the executed trajectory does: TCP speed against the commanded feed
-    dt = 1.0 / settings.rate
-    sigma_t = path(s_samples, 0)[:, 7]
-    speed = np.gradient(sigma_t, dt) if len(sigma_t) > 1 else np.zeros(1)
-    k = np.clip(np.searchsorted(s0, s_samples, side="left"), 1, len(s0) - 1)
+    speed = path(s_t, 1)[:, 7] * sd_t
+    k = np.clip(np.searchsorted(s0, s_t, side="left"), 1, len(s0) - 1)
     at_feed = (feed_limit[k] < 1e11) & (speed >= 0.99 * feed_limit[k])
     grid_rows = np.asarray(rows, dtype=float)
-    slow = np.unique(np.floor(np.interp(s_samples[~at_feed & (feed_limit[k] < 1e11)], s0, grid_rows)
+    slow = np.unique(np.floor(np.interp(s_t[~at_feed & (feed_limit[k] < 1e11)], s0, grid_rows)
                               + 1e-9).astype(int))
     return _Timed(samples, optimum, duration, s0, sd, grid_rows, binding,
                   float(np.mean(at_feed)) if len(at_feed) else 1.0, slow)
+
+
+def _actuator_samples(machine, path, s, sd, sdd, rate):
+    """Actuator positions, velocities, accelerations (N, 7) at path samples s with
+    s_dot, s_ddot (N,), and each sample's worst ratio to the velocity, acceleration and
+    jerk limits (N, 3); the jerk is the finite difference of the accelerations, as a
+    controller would see it."""
+    act = machine.actuators
+    d1, d2 = path(s, 1)[:, :7], path(s, 2)[:, :7]
+    position = path(s, 0)[:, :7]
+    velocity = d1 * sd[:, None]
+    acceleration = d1 * sdd[:, None] + d2 * sd[:, None] ** 2
+    velocity[0] = velocity[-1] = 0.0
+    acceleration[0] = acceleration[-1] = 0.0
+    ratios = np.zeros((len(s), 3))
+    ratios[:, 0] = np.max(np.abs(velocity) / act.velocity_max, axis=1)
+    ratios[:, 1] = np.max(np.abs(acceleration) / act.acceleration_max, axis=1)
+    if len(s) > 1:
+        jerk = np.abs(np.diff(acceleration, axis=0)) * rate / act.jerk_max
+        ratios[1:, 2] = jerk.max(axis=1)
+    return position, velocity, acceleration, ratios
 
 
 def _optimum_duration(machine, path, s0, feed_limit) -> float:
@@ -266,59 +298,241 @@ def _binding_limits(machine, path, s0, sd, feed_limit, settings) -> np.ndarray:
     return np.argmax(ratios, axis=1)
 
 
-def _profile_at(t, t_grid, s0, sd):
-    """s and s_dot at times t of the constant-acceleration profile through (s0, sd)."""
-    k = np.clip(np.searchsorted(t_grid, t, side="right") - 1, 0, len(t_grid) - 2)
-    ds = s0[k + 1] - s0[k]
-    a = (sd[k + 1] ** 2 - sd[k] ** 2) / (2 * np.maximum(ds, 1e-300))
-    tau = t - t_grid[k]
-    return s0[k] + sd[k] * tau + 0.5 * a * tau * tau, sd[k] + a * tau
+def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400):
+    """The jerk-limited profile x = s_dot^2 on the grid s0 (k,) below the TOPP-RA optimum
+    ``xbar`` (k,), by linear programming in overlapping windows. Returns x and its slope
+    dx/ds at the gridpoints, (k,) each.
+
+    x(s) is a C1 piecewise quadratic on the grid (the knots of the cubic actuator spline
+    ``cspl``): on interval k it runs from (x_k, d_k) to (x_k+1, d_k+1), so that
+    d_k + d_k+1 = 2 (x_k+1 - x_k) / h_k and x'' = (d_k+1 - d_k) / h_k there; s_ddot =
+    x'/2 is continuous. The first and last intervals are the constant-jerk start from
+    rest and stop (d = +-4 x / (3 h), x^1.5 <= 4.5 h^2 j). acc, jerk (k, 7): limits at the
+    gridpoints (velocity and feed enter through xbar). With q', q'' at a gridpoint and
+    q''' of the interval (constant on each interval of a cubic), the rows are
+
+        |q' d/2 + q'' x| <= acc   at every gridpoint,
+        sqrt(x) |q''' x + 1.5 q'' d + 0.5 q' x''| <= jerk   at both ends of every interval.
+
+    The jerk row is linearised at sqrt(reference), by default sqrt(xbar), which bounds
+    sqrt(x) from above for every profile that keeps the velocity and acceleration limits
+    (TOPP-RA's optimum is the largest such profile), so that the linear row is
+    conservative; the caller iterates with the solution as the reference. The objective
+    is the duration's gradient at the reference. A window of the grid is solved with a
+    stop at its end and only its first ``window - overlap`` points are kept, so the next
+    window always has a feasible continuation (time and memory grow linearly)."""
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    n = len(s0)
+    d1, d2 = cspl(s0, 1), cspl(s0, 2)
+    h = np.diff(s0)
+    d3 = cspl(s0[:-1] + h / 2, 3)                      # (k-1, 7) per interval
+    ref = np.maximum(xbar if reference is None else reference, 0.0)
+    weight = (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]])) / np.maximum(
+        ref, 1e-4 * max(ref.max(), 1e-300)) ** 1.5
+    weight /= max(weight.max(), 1e-300)              # (a well-scaled program for HiGHS)
+    x, d = np.zeros(n), np.zeros(n)
+    ub = xbar.copy()
+    for k, end in ((1, 0), (n - 2, n - 1)):
+        j_s = np.min(jerk[end] / np.maximum(np.abs(d1[end]), 1e-12))
+        ub[k] = min(ub[k], (4.5 * (s0[k] - s0[end]) ** 2 * j_s) ** (2 / 3))
+    ub[0] = ub[-1] = 0.0
+    start = 0
+    while True:
+        stop = min(n - 1, start + window)
+        idx = np.arange(start, stop + 1)
+        m = len(idx)                      # variables: x at idx, then d at idx
+        xb = np.column_stack([np.zeros(m), ub[idx]])
+        db = np.full((m, 2), [-np.inf, np.inf])
+        if start == 0:
+            db[0] = 0.0
+        else:                             # continue from what the previous window kept
+            xb[:2, 0] = xb[:2, 1] = x[start:start + 2]
+            db[:2, 0] = db[:2, 1] = d[start:start + 2]
+        if stop < n - 1:
+            xb[-1] = 0.0                  # a stop at the window's end
+        else:
+            db[-1] = 0.0
+        rows, cols, vals, rhs = [], [], [], []
+        count = 0
+
+        def add(block_cols, block_vals, bound):
+            nonlocal count
+            r = count + np.arange(bound.size).reshape(bound.shape)
+            for c, v in zip(block_cols, block_vals):
+                rows.append(r.ravel())
+                cols.append(np.broadcast_to(c, bound.shape).ravel())
+                vals.append(np.broadcast_to(v, bound.shape).ravel())
+            rhs.append(bound.ravel())
+            count += bound.size
+        loc = np.arange(m)[:, None]
+        for sign in (1.0, -1.0):          # acceleration at every gridpoint
+            add((loc, m + loc), (sign * d2[idx], sign * d1[idx] / 2), acc[idx])
+        ki = np.arange(m - 1)[:, None]
+        gi = idx[:-1]
+        hk = h[gi][:, None]
+        for end in (0, 1):                # jerk at both ends of every inner interval
+            on = (ref[gi + end] > 0) & (gi > 0) & (gi < n - 2)
+            g, kk = gi[on], ki[on]
+            bound = jerk[g + end] / np.sqrt(ref[g + end])[:, None]
+            for sign in (1.0, -1.0):
+                add((kk + end, m + kk + end, m + kk, m + kk + 1),
+                    (sign * d3[g], sign * 1.5 * d2[g + end], -sign * 0.5 * d1[g + end] / hk[on],
+                     sign * 0.5 * d1[g + end] / hk[on]), bound)
+        vals = np.concatenate(vals)
+        vals[np.abs(vals) < 1e-9 * np.abs(vals).max()] = 0.0   # spline round-off, not geometry
+        a_ub = coo_matrix((vals, (np.concatenate(rows), np.concatenate(cols))), shape=(count, 2 * m)).tocsr()
+        # equalities: C1 quadratics on the inner intervals, the constant-jerk end intervals
+        inner = np.flatnonzero((idx[:-1] > 0) & (idx[:-1] < n - 2))
+        inner = inner[(start == 0) | (inner >= 1)]    # the fixed first interval of a window holds
+        e = np.arange(len(inner))
+        hi = h[idx[inner]]
+        eq_r = [e, e, e, e]
+        eq_c = [inner, inner + 1, m + inner, m + inner + 1]
+        eq_v = [2 / hi, -2 / hi, np.ones(len(inner)), np.ones(len(inner))]
+        n_eq = len(inner)
+        for g, sgn, hh in ((1, 1.0, h[0]), (n - 2, -1.0, h[-1])):
+            if start + (0 if start == 0 else 2) <= g <= stop:
+                i = g - start
+                eq_r.append(np.array([n_eq, n_eq])), eq_c.append(np.array([m + i, i]))
+                eq_v.append(np.array([1.0, -sgn * 4 / (3 * hh)]))
+                n_eq += 1
+        a_eq = coo_matrix((np.concatenate(eq_v), (np.concatenate(eq_r), np.concatenate(eq_c))),
+                          shape=(n_eq, 2 * m)).tocsr()
+        result = linprog(np.concatenate([-weight[idx], np.zeros(m)]), A_ub=a_ub, b_ub=np.concatenate(rhs),
+                         A_eq=a_eq, b_eq=np.zeros(n_eq), bounds=np.vstack([xb, db]), method="highs")
+        if result.status != 0:            # numerically lost (x = 0 is always feasible)
+            raise _LinearProgramFailure(result.message)
+        keep_to = stop if stop == n - 1 else stop - overlap
+        x[start:keep_to + 1] = np.maximum(result.x[:keep_to - start + 1], 0.0)
+        d[start:keep_to + 1] = result.x[m:m + keep_to - start + 1]
+        if stop == n - 1:
+            return x, d
+        start = keep_to - 1
 
 
-def _jerk_limited_samples(machine, path, s0, sd, t_grid, rows, settings, final=True, window_scale=1.0):
-    """FIR-filtered samples of the profile (s0, sd). Unless ``final``, returns the
-    samples with the per-sample jerk ratio (max over actuators) when only jerk is
-    exceeded, for the caller to lower its cap; ``final`` slows uniformly until every
-    limit holds. Returns (samples, duration, jerk ratio or None, s at the samples)."""
-    act = machine.actuators
-    dt = 1.0 / settings.rate
-    n_window = max(1, int(round(window_scale * float(np.max(act.acceleration_max / act.jerk_max)) / dt)))
-    length = s0[-1]
-    t = np.arange(0.0, t_grid[-1] + dt, dt)
-    n_window = min(n_window, max(1, len(t) // 5))
-    _, sdot = _profile_at(np.minimum(t, t_grid[-1]), t_grid, s0, sd)
-    sdot[-1] = 0.0
-    kernel = np.ones(n_window) / n_window
-    for _ in range(8):
-        filtered = np.convolve(np.concatenate([sdot, np.zeros(n_window)]), kernel)[: len(sdot) + n_window]
-        filtered *= length / max(np.sum((filtered[1:] + filtered[:-1]) * 0.5 * dt), 1e-300)
-        s = np.clip(np.concatenate([[0.0], np.cumsum((filtered[1:] + filtered[:-1]) * 0.5 * dt)]), 0.0, length)
-        d1, d2 = path(s, 1)[:, :7], path(s, 2)[:, :7]
-        sddot = np.gradient(filtered, dt)
-        position = path(s, 0)[:, :7]
-        velocity = d1 * filtered[:, None]
-        acceleration = d1 * sddot[:, None] + d2 * filtered[:, None] ** 2
-        velocity[0] = velocity[-1] = 0.0
-        acceleration[0] = acceleration[-1] = 0.0
-        jerk = np.diff(acceleration, axis=0) / dt
-        rv = np.max(np.abs(velocity) / act.velocity_max)
-        ra = np.max(np.abs(acceleration) / act.acceleration_max)
-        per_sample = np.concatenate([[0.0], np.max(np.abs(jerk) / act.jerk_max, axis=1)]) if len(jerk) else np.zeros(1)
-        rj = float(per_sample.max())
-        if max(rv, ra, rj) <= 1.0:
-            break
-        if not final and rv <= 1.0 and ra <= 1.0:
-            time = np.arange(len(s)) * dt
-            return (Samples(time, position, velocity, acceleration, np.interp(s, s0, rows)),
-                    float(time[-1]), per_sample, s)
-        # slow down uniformly: s_dot(t) -> s_dot(t / k) / k
-        k = max(rv, math.sqrt(ra), rj ** (1.0 / 3.0)) * 1.01
-        t_old = np.arange(len(sdot)) * dt
-        t_new = np.arange(0.0, t_old[-1] * k + dt, dt)
-        sdot = np.interp(t_new / k, t_old, sdot) / k
-        sdot[-1] = 0.0
-    time = np.arange(len(s)) * dt
-    return Samples(time, position, velocity, acceleration, np.interp(s, s0, rows)), float(time[-1]), None, s
+_GRADING = 1.3 ** -np.arange(1, 15)        # fractions of the end intervals added to the grid
+
+
+class _LinearProgramFailure(Exception):
+    pass
+
+
+def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations):
+    """The jerk-limited profile of :func:`_jerk_lp`, in pieces between the points where
+    the optimum itself (almost) stops (a corner of the path: s_dot there is below 3 % of
+    its largest value), each piece from
+    rest to rest; the linearisation is repeated ``iterations`` times within a box around
+    the last solution that narrows from 20 % to 1 % in speed. Returns a list of (s, x, d) for :func:`_sample_pieces`."""
+    n = len(s0)
+    stops = np.flatnonzero(xbar[1:-1] <= 1e-3 * max(xbar.max(), 1e-300)) + 1
+    cuts = np.unique(np.concatenate([[0], stops, [n - 1]]))
+    pieces = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        s_p, xb, ac, je = s0[a:b + 1], xbar[a:b + 1].copy(), acc[a:b + 1], jerk[a:b + 1]
+        # Near rest x grows like s^(4/3), which a quadratic follows badly; gridpoints
+        # graded geometrically towards both ends (and at least four intervals) let the
+        # constant-jerk start and stop cover only a sliver.
+        grade = (s_p[1] - s_p[0]) * _GRADING, (s_p[-1] - s_p[-2]) * _GRADING
+        extra = np.concatenate([np.linspace(s_p[0], s_p[-1], 5), s_p[0] + grade[0], s_p[-1] - grade[1]])
+        near = np.abs(extra[:, None] - s_p[None, :]).min(axis=1) <= 1e-6 * (s_p[1] - s_p[0] + s_p[-1] - s_p[-2])
+        fine = np.unique(np.concatenate([s_p, extra[~near]]))
+        k = np.clip(np.searchsorted(s_p, fine), 1, len(s_p) - 1)
+        xb = np.interp(fine, s_p, xb)
+        ac, je = np.minimum(ac[k - 1], ac[k]), np.minimum(je[k - 1], je[k])
+        exact = np.isin(fine, s_p)
+        ac[exact], je[exact] = acc[a:b + 1], jerk[a:b + 1]
+        s_p = fine
+        xb[0] = xb[-1] = 0.0
+        try:
+            x, d = _jerk_lp(cspl, s_p, xb, ac, je)
+        except _LinearProgramFailure as e:
+            raise RefusedError(f"the jerk-limited time parameterisation found no profile on the path "
+                               f"parameter interval [{s_p[0]:.6g}, {s_p[-1]:.6g}] (linear program: {e})") from None
+        for f in np.geomspace(2.0, 1.02, iterations) if iterations else ():
+            # the box x <= cap around the last solution, and the jerk rows linearised at the
+            # box's top, so that each solution keeps the true (nonlinear) jerk rows
+            cap = np.minimum(xb, f * np.maximum(x, 1e-4 * x.max()) + 0.01 * xb)
+            try:
+                x, d = _jerk_lp(cspl, s_p, cap, ac, je)
+            except _LinearProgramFailure:
+                break                     # keep the last solution, which holds the limits
+        pieces.append((s_p, x, d))
+    return pieces
+
+
+def _sample_pieces(pieces, rate, slow=1.0):
+    """Samples t, s, s_dot, s_ddot of the pieces, one after the other (the rest between
+    two appears once), slowed uniformly by ``slow`` >= 1."""
+    out = [[], [], [], []]
+    offset = 0.0
+    for s_p, x, d in pieces:
+        t, s, sd, sdd = _profile_samples(s_p, x / slow ** 2, d / slow ** 2, rate)
+        first = 1 if out[0] else 0
+        for o, v in zip(out, (t[first:] + offset, s[first:], sd[first:], sdd[first:])):
+            o.append(v)
+        offset += t[-1]
+    return tuple(np.concatenate(o) for o in out)
+
+
+def _profile_samples(s0, x, d, rate):
+    """Sample the profile x = s_dot^2 on s0 (slopes d = dx/ds) at ``rate``: x(s) is the
+    C1 piecewise quadratic of :func:`_jerk_lp` between the second and the last-but-one
+    gridpoints, and the first and last intervals are the constant-jerk start and stop
+    s = j t^3 / 6, which meet it with the same s_dot and s_ddot. t(s) is integrated by
+    Gauss-Legendre quadrature on a fine grid and inverted by Newton's method at the
+    sample times, so that the samples' finite differences are the profile's. The duration is stretched to a whole number of samples (a slowdown of at
+    most one sample period). Returns t, s, s_dot, s_ddot at the samples."""
+    n = len(s0)
+    x = np.maximum(x, 0.0)
+    h = np.diff(s0)
+    floor = 1e-9 * max(x.max(), 1e-300)
+
+    def quadratic(sq):
+        k = np.clip(np.searchsorted(s0, sq, side="right") - 1, 1, max(n - 3, 1))
+        u = sq - s0[k]
+        c = (d[k + 1] - d[k]) / (2 * h[k])
+        return np.maximum(x[k] + u * (d[k] + c * u), floor), d[k] + 2 * c * u
+
+    x1, x2 = max(x[1], floor), max(x[-2], floor)
+    t_a, t_b = 3 * h[0] / math.sqrt(x1), 3 * h[-1] / math.sqrt(x2)
+    j_a, j_b = 2 * math.sqrt(x1) / t_a ** 2, 2 * math.sqrt(x2) / t_b ** 2
+    nodes, weights = np.polynomial.legendre.leggauss(6)
+
+    def elapsed(a, b):                 # time from s = a to s = b (Gauss-Legendre)
+        mid, half = (a + b) / 2, (b - a) / 2
+        xq = quadratic(mid[:, None] + half[:, None] * nodes)[0]
+        return half * np.sum(weights / np.sqrt(xq), axis=1)
+    sub = 8
+    frac = np.arange(sub) / sub
+    s_f = np.append((s0[1:-2, None] + h[1:-1, None] * frac).ravel(), s0[-2])
+    t_f = t_a + np.concatenate([[0.0], np.cumsum(elapsed(s_f[:-1], s_f[1:]))])
+    total = t_f[-1] + t_b
+    steps = max(1, int(math.ceil(total * rate - 1e-9)))
+    c = steps / rate / total                               # the stretch
+    t = np.arange(steps + 1) / rate
+    tu = np.minimum(t / c, total)                          # unstretched times
+    s, sd, sdd = np.empty_like(t), np.empty_like(t), np.empty_like(t)
+    first, last = tu <= t_a, tu >= t_f[-1]
+    mid = ~first & ~last
+    tau = tu[first]
+    s[first], sd[first], sdd[first] = s0[0] + j_a * tau ** 3 / 6, j_a * tau ** 2 / 2, j_a * tau
+    tau = total - tu[last]
+    s[last], sd[last], sdd[last] = s0[-1] - j_b * tau ** 3 / 6, j_b * tau ** 2 / 2, -j_b * tau
+    if mid.any() and len(s_f) > 1:
+        # invert t(s) by Newton's method within each fine interval: s_dot = sqrt(x(s))
+        tm = tu[mid]
+        j = np.clip(np.searchsorted(t_f, tm, side="right") - 1, 0, len(s_f) - 2)
+        sm = s_f[j] + (tm - t_f[j]) * np.sqrt(quadratic(s_f[j])[0])
+        for _ in range(6):
+            sm = np.clip(sm, s_f[j], s_f[j + 1])
+            sm = sm + (tm - t_f[j] - elapsed(s_f[j], sm)) * np.sqrt(quadratic(sm)[0])
+        s[mid] = np.clip(sm, s_f[j], s_f[j + 1])
+        xq, dq = quadratic(s[mid])
+        sd[mid], sdd[mid] = np.sqrt(xq), dq / 2
+    s[-1] = s0[-1]
+    return t, s, sd / c, sdd / c ** 2
 
 
 # --- positioning moves ----------------------------------------------------------------------

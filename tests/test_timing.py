@@ -103,3 +103,24 @@ def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
     assert res.ok
     with pytest.raises(RefusedError, match="the positioning move from the rest configuration to row 1 "):
         time_plan(seed, tp, res)
+
+
+@pytest.mark.parametrize("distance", [0.05, 0.4, 2.0])
+def test_a_straight_actuator_move_takes_the_jerk_limited_minimum_time(seed, distance):
+    """One actuator moving along a straight line from rest to rest: the jerk-limited
+    profile (linear program) takes no less than ruckig's time-optimal S-curve of the
+    same move, and at most 5 % more (2 % of it is the planning margin)."""
+    from pmcam.timing import ruckig_move, time_path
+    n = 101
+    s = np.linspace(0.0, distance, n)
+    q = np.tile([0.5, 0.5, 2.0, 0.5, 2.0, 0.0, 0.0], (n, 1))
+    q[:, 0] += s
+    timed = time_path(seed, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), TimingSettings())
+    best = ruckig_move(seed, q[0], q[-1], 1000.0).t[-1]
+    assert best - 1e-3 <= timed.duration <= 1.05 * best
+    act = seed.actuators
+    v = np.diff(timed.samples.position, axis=0) * 1000
+    a, j = np.diff(v, axis=0) * 1000, np.diff(v, 2, axis=0) * 1e6
+    assert np.abs(v).max() <= act.velocity_max[0] and np.abs(a).max() <= act.acceleration_max[0] * (1 + 1e-6)
+    assert np.abs(np.diff(a, axis=0) * 1000).max() <= act.jerk_max[0] * (1 + 1e-6)
+    np.testing.assert_allclose(timed.samples.position[-1], q[-1], atol=1e-12)
