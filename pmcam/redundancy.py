@@ -27,7 +27,12 @@ optimum over that grid exactly, with transitions of at most ``max_cells_per_knot
 alpha and of tau between knots, and only through a contiguous run of feasible cells (a
 continuous choice must pass through feasible states; a jump between disconnected
 feasible sets would leave the workspace between knots), separably in alpha then tau;
-coordinate ascent on the knots then refines it continuously. Between knots alpha and tau
+coordinate ascent on the knots then refines it continuously, and a smoothing of the
+knot values (a third-derivative penalty over ``smoothing_length``, held back wherever it
+would leave the workspace; :func:`smooth_knots`) rounds the corners that a first-
+difference objective leaves, since the centre-limb sliders' jerk along the path follows
+alpha''' (a segment whose smoothed choice fails where no repair mends it is solved
+again unsmoothed). Between knots alpha and tau
 follow a clamped cubic B-spline of the knot values (C2, no overshoot; see
 :func:`knot_curves`); that curve is evaluated at every sample and every knot-interval
 midpoint and
@@ -72,6 +77,7 @@ class ResolutionSettings:
     max_cells_per_knot: int = 4      # grid cells alpha (and tau) may move between knots
     refine_rounds: int = 4
     repair_rounds: int = 8
+    smoothing_length: float = 0.6    # / r: shapes of alpha and tau shorter than this are smoothed
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -620,21 +626,26 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     # torsion side of the previous segment (five-axis input); a plan starts at rest
     sign = float(np.sign(wrap_angle(machine.rest_pose[3] + machine.rest_pose[5])))
     for lo, hi in res.segments():
-        extra = np.zeros(0)
-        for round_ in range(settings.repair_rounds + 1):
-            seg = _solve_segment(res, lo, hi, extra, alpha_ends, sign)
-            a_s, t_s = _to_samples(res, seg)
-            worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
-            # Repairs bisect the knot intervals that fail, at the interval midpoints (which
-            # do not depend on how the path is sampled) or around a failing sample.
-            bad_mid = _failing_midpoints(res, seg)
-            around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
-            around = around[(around >= 0) & (around < len(seg.s) - 1)]
-            split = np.union1d(bad_mid, around)
-            hopeless = not np.isfinite(seg.grid.score).any(axis=(1, 2)).all()
-            if split.size == 0 or hopeless or round_ == settings.repair_rounds:
+        # smoothed knots first; should they leave the workspace somewhere no repair
+        # mends, the segment is solved again without smoothing
+        for smooth in ((True, False) if settings.smoothing_length > 0 else (False,)):
+            extra = np.zeros(0)
+            for round_ in range(settings.repair_rounds + 1):
+                seg = _solve_segment(res, lo, hi, extra, alpha_ends, sign, smooth)
+                a_s, t_s = _to_samples(res, seg)
+                worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
+                # Repairs bisect the knot intervals that fail, at the interval midpoints
+                # (which do not depend on how the path is sampled) or around a failing sample.
+                bad_mid = _failing_midpoints(res, seg)
+                around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
+                around = around[(around >= 0) & (around < len(seg.s) - 1)]
+                split = np.union1d(bad_mid, around)
+                hopeless = not np.isfinite(seg.grid.score).any(axis=(1, 2)).all()
+                if split.size == 0 or hopeless or round_ == settings.repair_rounds:
+                    break
+                extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
+            if hopeless or not ((worst < 0).any() or bad_mid.size):
                 break
-            extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
         alpha[lo:hi], tau[lo:hi] = a_s, t_s
         segments.append(seg)
         if toolpath.five_axis:
@@ -677,7 +688,7 @@ def _interp_pinned(res: Resolver, lo, hi, s_knots):
     return pins[idx] + np.clip(t, 0, 1) * (pins[nxt] - pins[idx])     # NaN where either is free
 
 
-def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> SegmentKnots:
+def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smooth=True) -> SegmentKnots:
     """Solve one segment. ``sign`` (five-axis input): keep the tool torsion on that side of
     zero if every knot can, since a positioning move cannot cross the untwisted band
     between segments that chose opposite sides."""
@@ -716,6 +727,9 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> S
         al, ta, weights, floor = res.solve_knots(s_k[sl], sub)
         al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
                             weights, np.diff(s_k[sl]), floor)
+        if smooth:
+            al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
+                                  al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
         alpha[sl], tau[sl] = al, ta
     if pinned is not None:
         tau = np.where(np.isnan(pinned), tau, pinned)
@@ -725,6 +739,83 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> S
     best = np.where(np.isfinite(grid.score), grid.score, -np.inf).max(axis=1)
     best = np.where(np.isfinite(best), best, np.nan)
     return SegmentKnots(lo, hi, s_k, alpha, tau, best, grid, pos, rot, pinned)
+
+
+def _third_derivative_map(t, k):
+    """Sparse (k - 3, k) map from the k control points of a clamped cubic B-spline on the
+    knot vector t to the (piecewise constant) coefficients of its third derivative."""
+    from scipy.sparse import diags, identity
+    m = identity(k, format="csr")
+    for p in (3, 2, 1):
+        rows = m.shape[0]
+        span = t[p + 1:p + rows] - t[1:rows]              # t_{i+p+1} - t_{i+1}
+        inv = np.where(span > 0, p / np.where(span > 0, span, 1.0), 0.0)
+        m = diags([-inv, inv], [0, 1], shape=(rows - 1, rows), format="csr") @ m
+        t = t[1:-1]
+    return m
+
+
+def smooth_knots(res: "Resolver", lo, hi, s_k, pos, rot, pinned, alpha, tau, floor, length):
+    """Smooth the knot values (the B-spline's control points) where the workspace lets
+    them be, so that the sliders' jerk along the path, which follows alpha''' (and every
+    actuator's, which follows tau'''), stays small: minimise
+
+        sum w (c - c*)^2 + mu integral (c''')^2 ds,   mu = length^6 / h
+
+    (h the knot spacing; shapes shorter than about ``length`` are flattened), with the
+    end knots and pinned torsions kept. Where the smoothed state leaves the workspace or
+    the dexterity floor (at a knot, or at an interval midpoint), w there and next to it
+    grows a thousandfold, pulling the curve back to the knot values, and the check is
+    repeated; knots the unsmoothed choice already fails are the repairs' business. After
+    twelve rounds the knots stay as they were. lo, hi: the segment's samples."""
+    from scipy.interpolate import BSpline
+    from scipy.sparse import diags
+    from scipy.sparse.linalg import splu
+    k = len(s_k)
+    if k < 6 or length <= 0:
+        return alpha, tau
+    t = np.concatenate([np.full(4, s_k[0]), s_k[2:-2], np.full(4, s_k[-1])])
+    d3 = _third_derivative_map(t, k)
+    h = (s_k[-1] - s_k[0]) / (k - 1)
+    penalty = (length ** 6 / h) * (d3.T @ diags(np.diff(t[3:-3])) @ d3)
+    five = len(res.taus) > 1
+    held = np.zeros(k, dtype=bool)             # kept exactly: the ends (a free smoother
+    held[[0, -1]] = True                       # would swing them about) and pinned torsions
+    held_tau = held | (np.zeros(k, dtype=bool) if pinned is None else ~np.isnan(pinned))
+    mid_s = (s_k[:-1] + s_k[1:]) / 2
+    mid_pos, mid_rot = res.path.interpolate(res.s, mid_s, lo, hi)
+
+    def failing(a, tt):
+        """(k,) knots that leave the workspace or the floor, or border a midpoint that does."""
+        poses = res.path.platform_poses(pos, rot, tt if five else None)
+        dex, worst = evaluate_states(res.machine, poses, a[:, None], res.settings.objective)
+        bad = (worst[:, 0] < 0) | (dex[:, 0] < floor)
+        curve = BSpline(t, np.column_stack([a, tt]), 3)(mid_s)
+        mid_poses = res.path.platform_poses(mid_pos, mid_rot, curve[:, 1] if five else None)
+        mid_bad = evaluate_states(res.machine, mid_poses, curve[:, :1], res.settings.objective)[1][:, 0] < 0
+        bad[:-1] |= mid_bad
+        bad[1:] |= mid_bad
+        return bad
+
+    def smoothed(c, keep, weight):
+        # the correction delta = new - c solves (W + P) delta = -P c on the free knots
+        free = np.flatnonzero(~keep)
+        out = c.copy()
+        out[free] -= splu((diags(weight[free]) + penalty[free][:, free]).tocsc()).solve((penalty @ c)[free])
+        return out
+    before = failing(alpha, tau)
+    weight = np.ones(k)
+    for _ in range(12):
+        a_new = smoothed(alpha, held, weight)
+        t_new = smoothed(tau, held_tau, weight) if five else tau
+        bad = failing(a_new, t_new) & ~before
+        if not bad.any():
+            return a_new, t_new
+        near = bad.copy()
+        near[1:] |= bad[:-1]
+        near[:-1] |= bad[1:]
+        weight[near] *= 1000.0
+    return alpha, tau
 
 
 def _runs(mask):

@@ -126,15 +126,20 @@ def midpoints(tp: Toolpath) -> Toolpath:
 
 @pytest.mark.parametrize("name", ["raster_5axis.csv", "helix_5axis.csv"])
 def test_resampling_the_same_path_does_not_change_the_answer(seed, name):
+    """The same knots, the same choice. The knot smoothing's linear system has a
+    condition number of about (smoothing length / knot spacing)^6 ~ 1e11, so knot
+    positions that differ in the last bit move the smoothed angles by up to ~1e-5 rad
+    (0.001 deg); without the smoothing the choice agrees to 1e-9 rad."""
     tp = read_toolpath(SAMPLES / name, seed)
-    a = resolve(seed, tp, compare=False)
-    b = resolve(seed, midpoints(tp), compare=False)
-    np.testing.assert_allclose(b.s[0::2], a.s, atol=1e-12)
-    for sa, sb in zip(a.segments, b.segments):
-        np.testing.assert_allclose(sb.s, sa.s, atol=1e-12)
-        np.testing.assert_allclose(sb.alpha, sa.alpha, atol=1e-9)
-        np.testing.assert_allclose(sb.tau, sa.tau, atol=1e-9)
-    np.testing.assert_allclose(wrap_angle(b.alpha[0::2] - a.alpha), 0.0, atol=1e-9)
+    for settings, tol in ((ResolutionSettings(), 1e-4), (ResolutionSettings(smoothing_length=0), 1e-9)):
+        a = resolve(seed, tp, settings, compare=False)
+        b = resolve(seed, midpoints(tp), settings, compare=False)
+        np.testing.assert_allclose(b.s[0::2], a.s, atol=1e-12)
+        for sa, sb in zip(a.segments, b.segments):
+            np.testing.assert_allclose(sb.s, sa.s, atol=1e-12)
+            np.testing.assert_allclose(sb.alpha, sa.alpha, atol=tol)
+            np.testing.assert_allclose(sb.tau, sa.tau, atol=tol)
+        np.testing.assert_allclose(wrap_angle(b.alpha[0::2] - a.alpha), 0.0, atol=tol)
 
 
 @pytest.mark.parametrize("name", ["rapids_5axis.csv", "crossing_5axis.csv"])
@@ -252,3 +257,24 @@ def test_dp_does_not_wrap_a_torsion_arc():
     passable = np.isfinite(score)
     assert _dp(score, passable, np.ones(2), np.zeros(1), np.zeros(1), w, w, True)[2]
     assert not _dp(score, passable, np.ones(2), np.zeros(1), np.zeros(1), w, w, False)[2]
+
+
+@pytest.mark.parametrize("name", ["helix_5axis.csv", "circle_6axis.csv"])
+def test_knot_smoothing_flattens_the_third_derivative_and_keeps_the_rest(seed, name):
+    """The sliders' jerk along the path follows alpha'''. Smoothing the knots lowers its
+    integral at least fivefold, keeps the end knots, every sample feasible and the
+    worst dexterity within 1 %."""
+    from scipy.interpolate import BSpline
+    tp = read_toolpath(SAMPLES / name, seed)
+    rough, smooth = (resolve(seed, tp, ResolutionSettings(smoothing_length=L), compare=False) for L in (0, 0.6))
+
+    def third(seg):
+        t = np.concatenate([np.full(4, seg.s[0]), seg.s[2:-2], np.full(4, seg.s[-1])])
+        s = np.linspace(seg.s[0], seg.s[-1], 20001)
+        return np.trapezoid(BSpline(t, seg.alpha, 3).derivative(3)(s) ** 2, s)
+    assert rough.ok and smooth.ok
+    for a, b in zip(rough.segments, smooth.segments):
+        np.testing.assert_array_equal(b.s, a.s)
+        assert third(b) <= third(a) / 5
+        assert (b.alpha[0], b.alpha[-1]) == (a.alpha[0], a.alpha[-1])
+    assert smooth.dex.min() >= 0.99 * rough.dex.min()

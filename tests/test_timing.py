@@ -124,3 +124,12 @@ def test_a_straight_actuator_move_takes_the_jerk_limited_minimum_time(seed, dist
     assert np.abs(v).max() <= act.velocity_max[0] and np.abs(a).max() <= act.acceleration_max[0] * (1 + 1e-6)
     assert np.abs(np.diff(a, axis=0) * 1000).max() <= act.jerk_max[0] * (1 + 1e-6)
     np.testing.assert_allclose(timed.samples.position[-1], q[-1], atol=1e-12)
+
+
+@pytest.mark.parametrize("name, share", [("circle_6axis.csv", 1.05), ("helix_5axis.csv", 1.07)])
+def test_jerk_limiting_costs_little_over_the_optimum_on_smooth_paths(plans, name, share):
+    """On paths without corners the jerk-limited cut takes at most 5 % (circle) or 7 %
+    (helix: its centre limb turns 400 deg) longer than the velocity- and acceleration-
+    limited optimum at the full limits; 2 % of it is the planning margin."""
+    _, _, _, timing = plans[name]
+    assert timing.cutting_optimum <= timing.cutting_time <= share * timing.cutting_optimum
