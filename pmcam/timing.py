@@ -590,7 +590,7 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
                 return False, int(i), "forward kinematics: " + fk.reason[0]
         guess = fk.poses[0]
         result = evaluate_constraints(machine, fk.poses, fk.alphas[:, None])
-        if not result.feasible[0, 0]:
+        if result.worst[0, 0] < -1e-9:   # (forward kinematics' round-off on a state at a limit)
             v = result.violations(0, 0)
             return False, int(i), v[0]["constraint"] if v else "?"
     return True, None, None
@@ -723,16 +723,18 @@ def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pos
                  settings, resolution_settings, label="a positioning move"):
     move = ruckig_move(machine, start_q, target_q, settings.rate)
     step = max(1, int(round(settings.check_step * settings.rate)))
-    ok, _, _ = check_move(machine, move, start_pose, target_pose, step)
-    if ok or np.allclose(start_q, target_q):
+
+    def valid(samples):              # the executed move, by forward kinematics, not the plan
+        return check_move(machine, samples, start_pose, target_pose, step)[0]
+    if np.allclose(start_q, target_q) or valid(move):
         return move, False, float(move.t[-1])
     for long_way in (False, True):
         timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
                                resolution_settings, long_way)
-        if timed is not None:
+        if timed is not None and valid(timed.samples):
             return timed.samples, True, timed.optimum
     route = _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
-                       resolution_settings)
+                       resolution_settings, valid)
     if route is not None:
         return route
     raise RefusedError(f"{label} leaves the workspace in joint space, and no path through feasible "
@@ -740,11 +742,13 @@ def _positioning(machine, start_q, start_pose, start_alpha, target_q, target_pos
                        "with the centre limb turned where the legs meet) joins its ends")
 
 
-def _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, settings, resolution_settings):
+def _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, settings, resolution_settings,
+               valid=lambda samples: True):
     """Legs of straight tilt-and-torsion pose paths, directly or through one via pose (the
     midpoint, tilted or raised a little), each leg with its own best centre-limb angles,
     and the centre limb turned at a fixed pose wherever consecutive legs meet with
-    different angles. Samples of the first route that works, or None."""
+    different angles. Samples of the first route that works and that ``valid`` accepts
+    (the forward-kinematics check of the executed samples), or None."""
     from .frames import wrap_angle
     a, b = np.asarray(start_pose, dtype=float), np.asarray(target_pose, dtype=float)
     size = machine.geometry.c
@@ -786,7 +790,9 @@ def _via_route(machine, start_pose, start_alpha, target_pose, target_alpha, sett
             if k < len(legs):
                 parts.append(legs[k])
         if ok:
-            return (Samples.concatenate([p.samples for p in parts]), True, float(sum(p.optimum for p in parts)))
+            samples = Samples.concatenate([p.samples for p in parts])
+            if valid(samples):
+                return samples, True, float(sum(p.optimum for p in parts))
     return None
 
 

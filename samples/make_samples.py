@@ -64,17 +64,27 @@ def flank():
           "six-axis circle: tilt 40, torsion -50 held, tilt azimuth turning with the circle")
 
 
-def rapids():
-    """Five-axis: three arcs (tool tilt 35, axis leaning along the arc's tangent) joined by
-    rapid moves."""
+def arcs(tilt_deg, lean_deg):
+    """Three arcs (tool tilt ``tilt_deg``, axis azimuth ``lean_deg`` from the arc's
+    direction), each starting with a rapid row."""
     rows = []
     for radius, start in [(0.08, 0.0), (0.12, 120.0), (0.1, 240.0)]:
         for j, a in enumerate(np.linspace(start, start + 120.0, 41)):
             r = np.radians(a)
-            rows.append([radius * np.cos(r), radius * np.sin(r), 2.0, *axis(35.0, a + 90.0),
+            rows.append([radius * np.cos(r), radius * np.sin(r), 2.0, *axis(tilt_deg, a + lean_deg),
                          "rapid" if j == 0 else "cut", 25.0])
-    write("rapids_5axis.csv", ["x", "y", "z", "i", "j", "k", "motion", "feed"], rows,
-          "five-axis arcs joined by rapid moves")
+    return rows
+
+
+def rapids():
+    """Five-axis: three arcs joined by rapid moves (tool tilt 45, the axis leaning against
+    the arc's tangent), and the same arcs at tilt 35 leaning along it, whose first arc
+    admits only positive tool torsion while the rest pose has negative: no positioning
+    move can join them (a refusal case)."""
+    header = ["x", "y", "z", "i", "j", "k", "motion", "feed"]
+    write("rapids_5axis.csv", header, arcs(45.0, -90.0), "five-axis arcs joined by rapid moves")
+    write("untwisted_rapid_5axis.csv", header, arcs(35.0, 90.0),
+          "five-axis arcs whose first one no positioning move from rest reaches (torsion sides)")
 
 
 def crossing():

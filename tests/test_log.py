@@ -98,7 +98,7 @@ def test_a_refused_plan_leaves_no_log(tmp_path):
     assert result.exit_code == 1
     assert list(tmp_path.iterdir()) == []
     out = tmp_path / "rapids.mcap"
-    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "rapids_5axis.csv"), "-o", str(out)])
+    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "untwisted_rapid_5axis.csv"), "-o", str(out)])
     assert result.exit_code == 1                               # fails midway, at a positioning move
     assert list(tmp_path.iterdir()) == []
 

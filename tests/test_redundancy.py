@@ -95,7 +95,13 @@ def test_optimum_beats_both_baselines(resolutions, name):
 # The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
 # choice can make; the planner keeps 84 % of it with the C2 B-spline between knots (86 %
 # with the kinked linear interpolation it replaced; the closing note reports the figure).
-MIN_SHARE = {"helix_5axis.csv": 0.83}
+# The rapids' first arc keeps the rest pose's (negative) torsion so that a positioning
+# move can reach it: 0.146 there against 0.174 on the positive side, which no move from
+# rest reaches (untwisted_rapid_5axis.csv is that case) and greedy's 0.193.
+MIN_SHARE = {"helix_5axis.csv": 0.83, "rapids_5axis.csv": 0.75}
+# ... and on that side its arcs, each shorter than the smoothing length, swing the centre
+# limb further: L6 + L7 travel 0.36 of greedy's unsmoothed, 0.39 smoothed.
+TRAVEL_SHARE = {"rapids_5axis.csv": 0.40}
 
 
 @pytest.mark.parametrize("name", PLANNED)
@@ -104,7 +110,7 @@ def test_smooth_choice_keeps_dexterity_with_a_third_of_the_travel(resolutions, n
     chosen, greedy = c["chosen"], c["greedy"]
     assert chosen["min_dexterity"] >= MIN_SHARE.get(name, 0.90) * greedy["min_dexterity"]
     travel = chosen["travel_L6"] + chosen["travel_L7"]
-    assert travel <= (greedy["travel_L6"] + greedy["travel_L7"]) / 3
+    assert travel <= TRAVEL_SHARE.get(name, 1 / 3) * (greedy["travel_L6"] + greedy["travel_L7"])
     assert chosen["max_dalpha_ds_deg"] < greedy["max_dalpha_ds_deg"] / 10
 
 

@@ -9,7 +9,7 @@ from pmcam.timing import TimingSettings, check_move, time_plan
 from pmcam.toolpath import read_toolpath
 
 SAMPLES = Path(__file__).parent.parent / "samples"
-TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5axis.csv"]
+TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5axis.csv", "rapids_5axis.csv"]
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +80,10 @@ def test_positioning_moves_stay_in_the_workspace(plans, name):
             continue
         from pmcam.timing import Samples
         move = Samples(s.t[part], s.position[part], s.velocity[part], s.acceleration[part], s.row[part])
-        start = machine.rest_pose if part[0] == 0 else res.poses[-1]
-        end = res.poses[0] if part[0] == 0 else machine.rest_pose
+        # from rest or the row cut before it, to the row cut after it or rest
+        before, after = part[0] - 1, part[-1] + 1
+        start = machine.rest_pose if before < 0 else res.poses[int(round(s.row[before]))]
+        end = machine.rest_pose if after >= len(s.t) else res.poses[int(round(s.row[after]))]
         ok, at, why = check_move(machine, move, start, end, step=10)
         assert ok, (at, why)
 
@@ -95,10 +97,10 @@ def test_feed_reductions_name_a_limit(plans):
 
 
 def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
-    """The rapids sample's first arc admits only positive torsion, the rest pose negative:
+    """The untwisted-rapid sample's first arc admits only positive torsion, the rest pose negative:
     no positioning move can join them, and the refusal says which move."""
     from pmcam.errors import RefusedError
-    tp = read_toolpath(SAMPLES / "rapids_5axis.csv", seed)
+    tp = read_toolpath(SAMPLES / "untwisted_rapid_5axis.csv", seed)
     res = resolve(seed, tp, compare=False)
     assert res.ok
     with pytest.raises(RefusedError, match="the positioning move from the rest configuration to row 1 "):
