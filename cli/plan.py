@@ -55,7 +55,15 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
                           feed=feed, tolerance=tolerance, rate=rate, log_rate=log_rate, log=output, json=json_path,
                           map=map_path, setpoints=setpoints, plot=plot_path,
                           command="pmcam " + " ".join(shlex.quote(a) for a in argv))
-    outcome = run_plan(toolpath, options)
+    from pmcam.plan import STAGES
+    quiet = (ctx.obj or {}).get("quiet") or not sys.stderr.isatty()
+    with click.progressbar(length=len(STAGES), label="plan", file=sys.stderr, hidden=quiet,
+                           item_show_func=lambda stage: stage) as bar:
+        def progress(stage):
+            done = STAGES.index(stage)
+            bar.update(done - bar.pos, stage)
+        outcome = run_plan(toolpath, options, progress)
+        bar.update(len(STAGES) - bar.pos, "done")
     report, m, path = outcome.report, outcome.machine, outcome.toolpath
     for warning in path.warnings:
         click.echo(f"pmcam: warning: {warning}", err=True)

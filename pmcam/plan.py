@@ -61,10 +61,17 @@ def load_inputs(toolpath_path, options: PlanOptions):
     return machine, read_toolpath(toolpath_path, machine, options.units)
 
 
-def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
+STAGES = ("read", "resolve", "time", "log")
+
+
+def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
-    refused on its merits comes back with status "refused" (and its report)."""
+    refused on its merits comes back with status "refused" (and its report).
+    ``progress(stage)`` is called as each of :data:`STAGES` begins."""
+    progress = progress or (lambda stage: None)
+    progress("read")
     machine, toolpath = load_inputs(toolpath_path, options)
+    progress("resolve")
     resolution = resolve(machine, toolpath, options.resolution_settings())
     report = plan_report(machine, toolpath, resolution)
     outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
@@ -80,6 +87,7 @@ def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
                              if alone else "") + "; nothing was planned")
         return _finish(outcome, options)
     from .timing import TimingSettings, time_plan
+    progress("time")
     try:
         timing = time_plan(machine, toolpath, resolution,
                            TimingSettings(feed=options.feed, tolerance=options.tolerance, rate=options.rate))
@@ -92,6 +100,7 @@ def run_plan(toolpath_path, options: PlanOptions) -> PlanOutcome:
     if options.setpoints:
         write_setpoints(options.setpoints, timing.samples)
     from .log import LogSettings, write_plan_log
+    progress("log")
     log_path = Path(options.log) if options.log else Path(Path(toolpath_path).stem + ".mcap")
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
                             settings={k: v for k, v in asdict(options).items()

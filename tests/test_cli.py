@@ -133,3 +133,12 @@ def test_warnings_of_apt_reach_stderr():
         CliRunner().invoke(cli, ["check", str(SAMPLES / "helix_5axis.apt")])
     assert result.exit_code == 0
     assert "skipped APT word PARTNO" in (result.stderr if hasattr(result, "stderr") else result.output)
+
+
+def test_plan_reports_its_stages_as_they_begin(tmp_path):
+    from pmcam.plan import PlanOptions, run_plan
+    for name, stages, status in (("circle_6axis.csv", ["read", "resolve", "time", "log"], "planned"),
+                                 ("crossing_6axis.csv", ["read", "resolve"], "refused")):
+        seen = []
+        outcome = run_plan(SAMPLES / name, PlanOptions(log=str(tmp_path / "out.mcap")), seen.append)
+        assert (seen, outcome.status) == (stages, status)
