@@ -39,6 +39,13 @@ midpoint and
 verified there; an interval that fails is bisected (a new knot at its midpoint, a
 position that does not depend on the sampling) and the segment is solved again.
 
+Long segments: the state grids are evaluated ``chunk_knots`` knots at a time, their
+scores kept as float32 (in memory up to one chunk, else in a temporary memory-mapped
+file), and both DPs run over the chunks in turn; the DP keeps its value at each chunk's
+start and recomputes each chunk's choices from there on the way back. Only per-knot
+summaries (:class:`KnotSummary`) outlive a chunk. The arithmetic is that of one pass
+over all knots, so the choice does not depend on the chunking.
+
 Angles are rad inside, degrees in reports. Shapes: n samples, K knots, p torsion values,
 m alpha values.
 """
@@ -72,7 +79,8 @@ class ResolutionSettings:
     alpha_step_deg: float = 5.0
     torsion_step_deg: float = 5.0
     knot_spacing: float | None = None   # default r / 20
-    max_knots: int = 20_000          # per segment; the spacing grows beyond that
+    max_knots: int = 200_000         # per segment; the spacing grows beyond that
+    chunk_knots: int = 4096          # knots whose state grids are in memory at once
     dexterity_floor: float = 0.9     # of the best achievable minimum along each segment
     max_cells_per_knot: int = 4      # grid cells alpha (and tau) may move between knots
     refine_rounds: int = 4
@@ -264,14 +272,12 @@ class Resolver:
             knots = np.unique(np.concatenate([knots, extra]))
         return knots
 
-    def grid(self, positions, rotations, pinned=None) -> StateGrid:
-        """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
-        are ruled out first, then those failing an alpha-free constraint (no dexterity work
-        for them: a misplaced part costs little); only the rest are evaluated in full."""
+    def _limited_poses(self, positions, rotations, pinned, taus):
+        """Platform poses (K, len(taus), 6) at every torsion of ``taus`` (the file's where
+        pinned) and which of them keep the tilt and torsion limits (K, len(taus))."""
         k = len(positions)
-        p, m = len(self.taus), len(self.alphas)
         poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
-                          for t in self.taus], axis=1)                       # (K, p, 6)
+                          for t in taus], axis=1)
         if pinned is not None:
             fixed = ~np.isnan(pinned)
             if fixed.any():
@@ -279,58 +285,55 @@ class Resolver:
                                                         pinned[fixed])[:, None, :]
         tilt_ok = poses[..., 4] <= self.machine.tilt_max + 1e-12
         tors_ok = np.abs(wrap_angle(poses[..., 3] + poses[..., 5])) <= self.machine.torsion_max + 1e-12
-        keep = tilt_ok & tors_ok
-        if not keep.any():
-            keep[:, p // 2] = True           # evaluate something, so reports have values
-        arc, circular = _used_arc(keep.any(axis=0))
-        poses, keep, taus, p = poses[:, arc], keep[:, arc], self.taus[arc], len(arc)
+        return poses, tilt_ok & tors_ok
+
+    def tau_arc(self, positions, rotations, pinned=None, chunk=8192):
+        """The torsion grid cells (an arc of the circle) that some knot may use within the
+        tilt and torsion limits, whether the arc is the whole circle, and whether any
+        state at all keeps those limits."""
+        used = np.zeros(len(self.taus), dtype=bool)
+        for a in range(0, len(positions), chunk):
+            b = min(a + chunk, len(positions))
+            used |= self._limited_poses(positions[a:b], rotations[a:b],
+                                        None if pinned is None else pinned[a:b], self.taus)[1].any(axis=0)
+        some = bool(used.any())
+        if not some:
+            used[len(self.taus) // 2] = True      # evaluate something, so reports have values
+        arc, circular = _used_arc(used)
+        return arc, circular, some
+
+    def grid(self, positions, rotations, pinned=None, arc=None) -> StateGrid:
+        """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
+        are ruled out first, then those failing an alpha-free constraint (no dexterity work
+        for them: a misplaced part costs little); only the rest are evaluated in full.
+        ``arc``: (cells, circular, some) of :meth:`tau_arc` for a longer run these knots
+        belong to (by default these knots' own)."""
+        k = len(positions)
+        m = len(self.alphas)
+        cells, circular, some = arc if arc is not None else self.tau_arc(positions, rotations, pinned)
+        taus = self.taus[cells]
+        poses, keep = self._limited_poses(positions, rotations, pinned, taus)
+        p = len(cells)
+        if not some:
+            keep[:] = True                       # (the one cell of tau_arc's fallback)
         kk, jj = np.nonzero(keep)
         free_worst = np.full((k, p), -np.inf)
         free_worst[kk, jj] = worst_of_free(self.machine, poses[kk, jj])
         worst = np.repeat(free_worst[:, :, None], m, axis=2).astype(np.float32)
         dex = np.full((k, p, m), np.nan, dtype=np.float32)   # NaN: not evaluated
         full = free_worst >= 0
-        if not full.any():                   # nothing to evaluate in full: report the nearest
-            full = keep & (free_worst == free_worst[keep].max())
+        # a knot with nothing to evaluate in full reports its nearest states (per knot, so
+        # that the grid of a knot does not depend on the others it is evaluated with)
+        none = ~full.any(axis=1) & keep.any(axis=1)
+        if none.any():
+            nearest = np.where(keep, free_worst, -np.inf)[none]
+            full[none] = keep[none] & (nearest == nearest.max(axis=1, keepdims=True))
         kk, jj = np.nonzero(full)
         d, w = evaluate_states(self.machine, poses[kk, jj], self.alphas, self.settings.objective)
         dex[kk, jj] = d
         worst[kk, jj] = w
         score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
         return StateGrid(self.alphas, taus, score, worst, dex, circular)
-
-    def floor(self, score, circular_tau=True) -> float:
-        """The dexterity floor of a run of knots that all have a feasible state: a share
-        of the best minimum a continuous path through feasible states can keep."""
-        if self.settings.dexterity_floor == 0 or len(score) == 0:
-            return 0.0
-        w = np.full(max(len(score) - 1, 0), self.settings.max_cells_per_knot, dtype=np.int64)
-        best = _bottleneck(score, np.isfinite(score), w, w, circular_tau)
-        return self.settings.dexterity_floor * float(best) if np.isfinite(best) else 0.0
-
-    def solve_knots(self, s_knots, grid: StateGrid):
-        """Global optimum over the grid by DP, then continuous refinement.
-        Returns alpha (K,), tau (K,) (rad, alpha unwrapped along the path)."""
-        ds = np.diff(s_knots)
-        weights = _trapezoid_weights(ds)
-        a = self.lam / np.maximum(ds, 1e-300)
-        b = a * self.settings.torsion_weight
-        da = 2 * np.pi / len(self.alphas)
-        dt = 2 * np.pi / len(self.taus) if len(self.taus) > 1 else 1.0
-        score = grid.score
-        floor = self.floor(score, grid.circular_tau)
-        if floor > 0:
-            score = np.where(score >= floor, score, -np.inf)
-        wa = np.full(len(ds), self.settings.max_cells_per_knot, dtype=np.int64)
-        passable = np.isfinite(grid.score)
-        ct = grid.circular_tau
-        ia, it, found = _dp(score, passable, weights, a * da * da, b * dt * dt, wa, wa, ct)
-        if not found and floor > 0:      # the floor disconnects the path: drop it here
-            ia, it, found = _dp(grid.score, passable, weights, a * da * da, b * dt * dt, wa, wa, ct)
-            floor = 0.0
-        alpha = np.unwrap(self.alphas[ia])
-        tau = np.unwrap(grid.taus[it]) if len(self.taus) > 1 else np.zeros(len(ia))
-        return alpha, tau, weights, floor
 
     def refine(self, positions, rotations, pinned, alpha, tau, weights, ds, floor=0.0):
         """Coordinate ascent on the knot values, alternating even and odd knots and, for
@@ -450,11 +453,11 @@ def _window_max_circular(f, through, c, width, out, arg, circular=True):
 
 
 @njit(cache=True)
-def _bottleneck(score, passable, wa, wt, circular_t=True):
-    """The best achievable minimum of score along a path obeying the transitions of
-    :func:`_dp` (max over paths of min over knots): the floor's reference."""
+def _bottleneck_pass(score, passable, wa, wt, circular_t, value):
+    """Rows 1.. of the max-min DP of :func:`_bottleneck`, from ``value`` (p, m), the best
+    minimum reaching each state of row 0, updated in place to that of the last row (so
+    that a long run of knots can be processed a chunk at a time)."""
     kn, p, m = score.shape
-    value = score[0].copy()
     nxt = np.empty((p, m))
     for k in range(1, kn):
         for j in range(p):
@@ -481,23 +484,23 @@ def _bottleneck(score, passable, wa, wt, circular_t=True):
                                 best = value[jj, ii]
                 nxt[j, i] = min(best, score[k, j, i])
         value[:, :] = nxt
+
+
+def _bottleneck(score, passable, wa, wt, circular_t=True):
+    """The best achievable minimum of score along a path obeying the transitions of
+    :func:`_dp` (max over paths of min over knots): the floor's reference."""
+    value = np.ascontiguousarray(score[0], dtype=np.float64).copy()
+    _bottleneck_pass(score, passable, wa, wt, circular_t, value)
     return value.max()
 
 
 @njit(cache=True)
-def _dp(score, passable, weights, ca, cb, wa, wt, circular_t=True):
-    """Maximise sum_k w_k score[k, j_k, i_k] - ca[k] d(i_k, i_k+1)^2 - cb[k] d(j_k, j_k+1)^2
-    over (torsion j, alpha i) grids, both circular, with |d(i)| <= wa[k], |d(j)| <= wt[k]
-    cells per step, moving only through ``passable`` cells (feasible at one of the two
-    knots). score (K, p, m) with -inf where a knot may not sit. Returns the alpha and
-    torsion index of every knot, and whether a path exists."""
+def _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t):
+    """Rows 1.. of the DP of :func:`_dp`: ``value`` (p, m), the best objective reaching
+    each state of row 0, is updated in place to that of the last row, and arg_a, arg_t
+    (kn, p, m) receive each row's best predecessor (alpha index, then torsion index).
+    A long run of knots can so be processed a chunk at a time, from checkpoints."""
     kn, p, m = score.shape
-    arg_a = np.empty((kn, p, m), dtype=np.int32)
-    arg_t = np.empty((kn, p, m), dtype=np.int32)
-    value = np.empty((p, m))
-    for j in range(p):
-        for i in range(m):
-            value[j, i] = weights[0] * score[0, j, i] if score[0, j, i] > -np.inf else -np.inf
     mid = np.empty((p, m))
     col_in = np.empty(p)
     col_out = np.empty(p)
@@ -530,23 +533,52 @@ def _dp(score, passable, weights, ca, cb, wa, wt, circular_t=True):
                     value[j, i] = col_out[j] + weights[k] * sc
                 else:
                     value[j, i] = -np.inf
-    best = -np.inf
-    bj, bi = 0, 0
-    for j in range(p):
-        for i in range(m):
-            if value[j, i] > best:
-                best = value[j, i]
-                bj, bi = j, i
+
+
+@njit(cache=True)
+def _dp_backtrack(arg_a, arg_t, bj, bi):
+    """Alpha and torsion indices (kn,) of the rows of a :func:`_dp_pass`, ending at
+    state (torsion bj, alpha bi) in its last row."""
+    kn = arg_a.shape[0]
     ia = np.zeros(kn, dtype=np.int64)
     it = np.zeros(kn, dtype=np.int64)
-    if best == -np.inf:
-        return ia, it, False
     ia[kn - 1], it[kn - 1] = bi, bj
     for k in range(kn - 1, 0, -1):
         jt = arg_t[k, bj, bi]
         ii = arg_a[k, jt, bi]
         bj, bi = jt, ii
         ia[k - 1], it[k - 1] = bi, bj
+    return ia, it
+
+
+def _dp_start(score0, weight0):
+    """The DP's value at its first row: weighted scores, -inf where a knot may not sit."""
+    return np.where(score0 > -np.inf, weight0 * score0, -np.inf).astype(np.float64)
+
+
+def _best_state(value):
+    """(found, torsion index, alpha index) of the first largest value (row-major)."""
+    flat = int(np.argmax(value))
+    if not value.flat[flat] > -np.inf:
+        return False, 0, 0
+    return True, flat // value.shape[1], flat % value.shape[1]
+
+
+def _dp(score, passable, weights, ca, cb, wa, wt, circular_t=True):
+    """Maximise sum_k w_k score[k, j_k, i_k] - ca[k] d(i_k, i_k+1)^2 - cb[k] d(j_k, j_k+1)^2
+    over (torsion j, alpha i) grids, both circular, with |d(i)| <= wa[k], |d(j)| <= wt[k]
+    cells per step, moving only through ``passable`` cells (feasible at one of the two
+    knots). score (K, p, m) with -inf where a knot may not sit. Returns the alpha and
+    torsion index of every knot, and whether a path exists."""
+    kn, p, m = score.shape
+    value = _dp_start(score[0], weights[0])
+    arg_a = np.empty((kn, p, m), dtype=np.int32)
+    arg_t = np.empty((kn, p, m), dtype=np.int32)
+    _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t)
+    found, bj, bi = _best_state(value)
+    if not found:
+        return np.zeros(kn, dtype=np.int64), np.zeros(kn, dtype=np.int64), False
+    ia, it = _dp_backtrack(arg_a, arg_t, bj, bi)
     return ia, it, True
 
 
@@ -573,7 +605,7 @@ class SegmentKnots:
     alpha: np.ndarray        # (K,) chosen, rad (unwrapped)
     tau: np.ndarray          # (K,) chosen, rad
     best_over_tau: np.ndarray   # (K, m) best feasible dexterity at each alpha, NaN infeasible
-    grid: StateGrid
+    summary: "KnotSummary"
     positions: np.ndarray
     rotations: np.ndarray
     pinned: np.ndarray | None
@@ -640,7 +672,7 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
                 around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
                 around = around[(around >= 0) & (around < len(seg.s) - 1)]
                 split = np.union1d(bad_mid, around)
-                hopeless = not np.isfinite(seg.grid.score).any(axis=(1, 2)).all()
+                hopeless = not seg.summary.feasible.all()
                 if split.size == 0 or hopeless or round_ == settings.repair_rounds:
                     break
                 extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
@@ -688,57 +720,206 @@ def _interp_pinned(res: Resolver, lo, hi, s_knots):
     return pins[idx] + np.clip(t, 0, 1) * (pins[nxt] - pins[idx])     # NaN where either is free
 
 
+@dataclass
+class KnotSummary:
+    """What reports and baselines need of a segment's state grids, per knot (K knots, p
+    torsion cells of the segment's arc ``taus``, m alpha cells): the grids themselves are
+    evaluated a chunk of knots at a time and not kept."""
+    taus: np.ndarray
+    circular_tau: bool
+    feasible: np.ndarray        # (K,) some state keeps every constraint
+    best_over_tau: np.ndarray   # (K, m) best feasible dexterity at each alpha, NaN infeasible
+    tau_at_alpha: np.ndarray    # (K, m) torsion cell of that best (0 where none)
+    greedy: np.ndarray          # (K,) flat (torsion, alpha) cell of the best feasible state
+    nearest: np.ndarray         # (K,) flat cell of the largest worst margin
+    best_dex: np.ndarray        # (K,) best dexterity of any evaluated state (inf: none)
+
+    @staticmethod
+    def of(grid: StateGrid) -> "KnotSummary":
+        k = grid.score.shape[0]
+        score = grid.score
+        best = score.max(axis=1)
+        flat = score.reshape(k, -1)
+        dex = grid.dex.reshape(k, -1)
+        evaluated = ~np.isnan(dex).all(axis=1)
+        return KnotSummary(
+            grid.taus, grid.circular_tau, np.isfinite(flat).any(axis=1),
+            np.where(np.isfinite(best), best, np.nan), score.argmax(axis=1).astype(np.int32),
+            flat.argmax(axis=1), grid.worst.reshape(k, -1).argmax(axis=1),
+            np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf))
+
+    @staticmethod
+    def concatenate(parts: list["KnotSummary"]) -> "KnotSummary":
+        return KnotSummary(parts[0].taus, parts[0].circular_tau,
+                           *(np.concatenate([getattr(p, f) for p in parts]) for f in
+                             ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")))
+
+
+class _Scores:
+    """The DP's scores (K, p, m) of a segment, float32 (the dexterities are), in memory or,
+    beyond ``chunk_knots`` knots, in a temporary memory-mapped file, so that resident memory
+    stays bounded however long the segment; read a chunk of knots at a time."""
+
+    def __init__(self, k, p, m, chunk):
+        import tempfile
+        self.chunk = chunk
+        if k <= chunk:
+            self.data = np.empty((k, p, m), dtype=np.float32)
+            self._file = None
+        else:
+            self._file = tempfile.TemporaryFile()
+            self.data = np.memmap(self._file, dtype=np.float32, mode="w+", shape=(k, p, m))
+
+    def close(self):
+        if self._file is not None:
+            del self.data
+            self._file.close()
+
+
 def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smooth=True) -> SegmentKnots:
     """Solve one segment. ``sign`` (five-axis input): keep the tool torsion on that side of
     zero if every knot can, since a positioning move cannot cross the untwisted band
-    between segments that chose opposite sides."""
+    between segments that chose opposite sides.
+
+    The state grids are evaluated ``chunk_knots`` knots at a time (their scores kept as
+    float32, on disk beyond one chunk), and the floor's max-min DP and the DP run over
+    the chunks in turn, the DP keeping its value at each chunk's start and recomputing a
+    chunk's choices from there on the way back: the same arithmetic in the same order as
+    one pass over all knots, so the choice does not depend on the chunking."""
     s_k = res.knots(lo, hi, extra)
     pos, rot = res.path.interpolate(res.s, s_k, lo, hi)
     pinned = _interp_pinned(res, lo, hi, s_k)
-    grid = res.grid(pos, rot, pinned)
-    # The DP's own copy of the scores: the grid stays whole for the baselines and reports.
-    score = grid.score
-    if sign != 0.0 and len(res.taus) > 1:
-        other = np.sign(wrap_angle(grid.taus)) == -sign
-        restricted = score.copy()
-        restricted[:, other, :] = -np.inf
-        if np.isfinite(restricted).any(axis=(1, 2)).all():
-            score = restricted
-    if alpha_ends is not None:           # only the cells nearest the pinned ends may be used
-        score = score.copy()
-        m = len(res.alphas)
-        for knot, value in ((0, alpha_ends[0]), (-1, alpha_ends[1])):
-            cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
-            keep = np.zeros(m, dtype=bool)
-            keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
-            score[knot][:, ~keep] = -np.inf
-    feasible = np.isfinite(score).any(axis=(1, 2))
-    k = len(s_k)
-    alpha = np.zeros(k)
-    tau = np.zeros(k)
-    # Knots no state makes feasible split the segment into islands, each solved on its own;
-    # the infeasible knots take the state nearest to feasibility (for reports).
-    flat = grid.worst.reshape(k, -1).argmax(axis=1)
-    jt, ia = np.unravel_index(flat, grid.worst.shape[1:])
-    alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], grid.taus[jt[~feasible]]
-    for a, b in _runs(feasible):
-        sl = slice(a, b)
-        sub = StateGrid(grid.alphas, grid.taus, score[sl], grid.worst[sl], grid.dex[sl], grid.circular_tau)
-        al, ta, weights, floor = res.solve_knots(s_k[sl], sub)
-        al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
-                            weights, np.diff(s_k[sl]), floor)
-        if smooth:
-            al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
-                                  al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
-        alpha[sl], tau[sl] = al, ta
+    k, m = len(s_k), len(res.alphas)
+    chunk = max(2, res.settings.chunk_knots)
+    arc = res.tau_arc(pos, rot, pinned)
+    p = len(arc[0])
+    scores = _Scores(k, p, m, chunk)
+    try:
+        parts = []
+        for a in range(0, k, chunk):
+            b = min(a + chunk, k)
+            grid = res.grid(pos[a:b], rot[a:b], None if pinned is None else pinned[a:b], arc)
+            scores.data[a:b] = grid.score
+            parts.append(KnotSummary.of(grid))
+        summary = KnotSummary.concatenate(parts)
+        # the DP's view of the scores: the torsion side kept where every knot can keep it,
+        # and only the cells nearest the pinned ends there
+        other = None
+        if sign != 0.0 and len(res.taus) > 1:
+            other = np.sign(wrap_angle(summary.taus)) == -sign
+            if not all(np.isfinite(scores.data[a:a + chunk][:, ~other]).any(axis=(1, 2)).all()
+                       for a in range(0, k, chunk)):
+                other = None
+        ends = {}
+        if alpha_ends is not None:
+            for knot, value in ((0, alpha_ends[0]), (k - 1, alpha_ends[1])):
+                cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
+                keep = np.zeros(m, dtype=bool)
+                keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
+                ends[knot] = keep
+
+        def view(a, b):
+            """The DP's scores (float64) of knots a..b-1."""
+            out = scores.data[a:b].astype(np.float64)
+            if other is not None:
+                out[:, other, :] = -np.inf
+            for knot, keep in ends.items():
+                if a <= knot < b:
+                    out[knot - a][:, ~keep] = -np.inf
+            return out
+        feasible = np.concatenate([np.isfinite(view(a, min(a + chunk, k))).any(axis=(1, 2))
+                                   for a in range(0, k, chunk)])
+        alpha = np.zeros(k)
+        tau = np.zeros(k)
+        # Knots no state makes feasible split the segment into islands, each solved on its
+        # own; the infeasible knots take the state nearest to feasibility (for reports).
+        jt, ia = np.unravel_index(summary.nearest, (p, m))
+        alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], summary.taus[jt[~feasible]]
+        for a, b in _runs(feasible):
+            sl = slice(a, b)
+            ia, it, weights, floor = _solve_run(res, s_k[sl], lambda u, v: view(a + u, a + v), chunk,
+                                                summary.circular_tau)
+            al = np.unwrap(res.alphas[ia])
+            ta = np.unwrap(summary.taus[it]) if len(res.taus) > 1 else np.zeros(len(ia))
+            al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
+                                weights, np.diff(s_k[sl]), floor)
+            if smooth:
+                al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
+                                      al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
+            alpha[sl], tau[sl] = al, ta
+    finally:
+        scores.close()
     if pinned is not None:
         tau = np.where(np.isnan(pinned), tau, pinned)
     if alpha_ends is not None:           # the clamped B-spline passes through its end values
         alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
         alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
-    best = np.where(np.isfinite(grid.score), grid.score, -np.inf).max(axis=1)
-    best = np.where(np.isfinite(best), best, np.nan)
-    return SegmentKnots(lo, hi, s_k, alpha, tau, best, grid, pos, rot, pinned)
+    return SegmentKnots(lo, hi, s_k, alpha, tau, summary.best_over_tau, summary, pos, rot, pinned)
+
+
+def _solve_run(res: Resolver, s_knots, view, chunk, circular_t):
+    """The DP over a run of knots that all have a feasible state, ``view(u, v)`` giving the
+    scores of its knots u..v-1: the dexterity floor (a share of the max-min DP's best),
+    then the DP, forward over the chunks keeping the value at each chunk's start and
+    backward recomputing each chunk's choices. Returns the alpha and torsion indices (K,),
+    the trapezoid weights and the floor used."""
+    settings = res.settings
+    k = len(s_knots)
+    ds = np.diff(s_knots)
+    weights = _trapezoid_weights(ds)
+    lam = res.lam / np.maximum(ds, 1e-300)
+    da = 2 * np.pi / len(res.alphas)
+    dt = 2 * np.pi / len(res.taus) if len(res.taus) > 1 else 1.0
+    ca, cb = lam * da * da, lam * settings.torsion_weight * dt * dt
+    w = np.full(max(k - 1, 0), settings.max_cells_per_knot, dtype=np.int64)
+    # chunk c covers knots starts[c]..ends[c]-1, and its rows start one knot earlier
+    starts = list(range(0, k, chunk))
+    spans = [(max(a - 1, 0), min(a + chunk, k)) for a in starts]
+    floor = 0.0
+    if settings.dexterity_floor > 0:
+        value = None
+        for u, v in spans:
+            sc = view(u, v)
+            if value is None:
+                value = sc[0].copy()
+            _bottleneck_pass(sc, np.isfinite(sc), w[u:], w[u:], circular_t, value)
+        best = float(value.max())
+        floor = settings.dexterity_floor * best if np.isfinite(best) else 0.0
+
+    def scored(u, v, floor):
+        sc = view(u, v)
+        passable = np.isfinite(sc)
+        return (np.where(sc >= floor, sc, -np.inf) if floor > 0 else sc), passable
+    for attempt_floor in ((floor, 0.0) if floor > 0 else (0.0,)):
+        checkpoints = []
+        value = None
+        for u, v in spans:
+            sc, passable = scored(u, v, attempt_floor)
+            if value is None:
+                value = _dp_start(sc[0], weights[0])
+            checkpoints.append(value.copy())
+            rows = v - u
+            arg = np.empty((rows, *sc.shape[1:]), dtype=np.int32), np.empty((rows, *sc.shape[1:]), dtype=np.int32)
+            _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t, value, *arg)
+        found, bj, bi = _best_state(value)
+        if found:
+            floor = attempt_floor
+            break                          # (else the floor disconnects the path: drop it)
+    ia = np.zeros(k, dtype=np.int64)
+    it = np.zeros(k, dtype=np.int64)
+    if not found:
+        return ia, it, weights, 0.0
+    for (u, v), start in zip(reversed(spans), reversed(checkpoints)):
+        sc, passable = scored(u, v, floor)
+        value = start.copy()
+        rows = v - u
+        arg_a = np.empty((rows, *sc.shape[1:]), dtype=np.int32)
+        arg_t = np.empty((rows, *sc.shape[1:]), dtype=np.int32)
+        _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t, value, arg_a, arg_t)
+        ca_idx, ct_idx = _dp_backtrack(arg_a, arg_t, bj, bi)
+        ia[u:v], it[u:v] = ca_idx, ct_idx
+        bj, bi = int(ct_idx[0]), int(ca_idx[0])
+    return ia, it, weights, floor
 
 
 def _third_derivative_map(t, k):
@@ -914,10 +1095,7 @@ def _singular_crossings(res: Resolver, segments) -> list[tuple[int, int]]:
     state: a singular crossing no choice avoids."""
     out = []
     for seg in segments:
-        dex = seg.grid.dex.reshape(len(seg.s), -1)
-        evaluated = ~np.isnan(dex).all(axis=1)
-        best = np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf)
-        singular = evaluated & (best < SINGULAR_DEXTERITY)
+        singular = seg.summary.best_dex < SINGULAR_DEXTERITY     # (inf where nothing was evaluated)
         for a, b in _runs(singular):
             s = res.s[seg.lo:seg.hi]
             inside = np.flatnonzero((s >= seg.s[a] - 1e-12) & (s <= seg.s[b - 1] + 1e-12))
@@ -946,12 +1124,11 @@ def compare_baselines(res: Resolver, segments) -> dict:
     choices = {"chosen": [], "greedy": [], "fixed_alpha": []}
     for seg in segments:
         k = len(seg.s)
-        score = seg.grid.score
-        flat = np.where(np.isfinite(score), score, -np.inf).reshape(k, -1)
-        jt, ia = np.unravel_index(flat.argmax(axis=1), score.shape[1:])
-        choices["greedy"].append((seg, res.alphas[ia], seg.grid.taus[jt]))
-        col = np.where(np.isfinite(score[:, :, fixed_index]), score[:, :, fixed_index], -np.inf)
-        choices["fixed_alpha"].append((seg, np.full(k, res.alphas[fixed_index]), seg.grid.taus[col.argmax(axis=1)]))
+        summary = seg.summary
+        jt, ia = np.unravel_index(summary.greedy, (len(summary.taus), m))
+        choices["greedy"].append((seg, res.alphas[ia], summary.taus[jt]))
+        choices["fixed_alpha"].append((seg, np.full(k, res.alphas[fixed_index]),
+                                       summary.taus[summary.tau_at_alpha[:, fixed_index]]))
         choices["chosen"].append((seg, seg.alpha, seg.tau))
     out = {name: _metrics(res, parts) for name, parts in choices.items()}
     out["fixed_alpha"]["alpha_deg"] = float(np.degrees(res.alphas[fixed_index]))

@@ -171,7 +171,7 @@ def _segment_whole(resolution: Resolution, row: int) -> bool:
     cut off from its neighbours. (In a segment broken elsewhere it is only collateral.)"""
     for seg in resolution.segments:
         if seg.lo <= row < seg.hi:
-            return bool(np.isfinite(seg.grid.score).any(axis=(1, 2)).all())
+            return bool(seg.summary.feasible.all())
     return False
 
 

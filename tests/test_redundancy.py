@@ -284,3 +284,25 @@ def test_knot_smoothing_flattens_the_third_derivative_and_keeps_the_rest(seed, n
         assert third(b) <= third(a) / 5
         assert (b.alpha[0], b.alpha[-1]) == (a.alpha[0], a.alpha[-1])
     assert smooth.dex.min() >= 0.99 * rough.dex.min()
+
+
+@pytest.mark.parametrize("name", ["helix_5axis.csv", "rapids_5axis.csv", "crossing_5axis.csv",
+                                  "crossing_6axis.csv"])
+def test_chunked_resolution_equals_unchunked(seed, name):
+    """State grids evaluated seven knots at a time (scores on disk, the DP resumed from
+    checkpoints) give exactly the choice of one pass over all knots: the same knots, the
+    same alpha and torsion everywhere, the same baselines and the same refusals."""
+    tp = read_toolpath(SAMPLES / name, seed)
+    whole = resolve(seed, tp)
+    chunked = resolve(seed, tp, ResolutionSettings(chunk_knots=7))
+    assert max(len(s.s) for s in whole.segments) > 4 * 7           # it crosses chunk boundaries
+    for a, b in zip(whole.segments, chunked.segments):
+        np.testing.assert_array_equal(b.s, a.s)
+        np.testing.assert_array_equal(b.alpha, a.alpha)
+        np.testing.assert_array_equal(b.tau, a.tau)
+        np.testing.assert_array_equal(b.best_over_tau, a.best_over_tau)
+    np.testing.assert_array_equal(chunked.alpha, whole.alpha)
+    np.testing.assert_array_equal(chunked.actuators, whole.actuators)
+    assert chunked.comparison == whole.comparison
+    assert [r.row for r in chunked.infeasible] == [r.row for r in whole.infeasible]
+    assert chunked.singular_crossings == whole.singular_crossings

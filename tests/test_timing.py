@@ -135,3 +135,13 @@ def test_jerk_limiting_costs_little_over_the_optimum_on_smooth_paths(plans, name
     limited optimum at the full limits; 2 % of it is the planning margin."""
     _, _, _, timing = plans[name]
     assert timing.cutting_optimum <= timing.cutting_time <= share * timing.cutting_optimum
+
+
+def test_chunked_planning_equals_unchunked(plans):
+    """The whole plan of the helix (104 knots) with its state grids evaluated seven knots
+    at a time: the same executed trajectory, sample for sample."""
+    from pmcam.redundancy import ResolutionSettings
+    machine, tp, _, timing = plans["helix_5axis.csv"]
+    chunked = time_plan(machine, tp, resolve(machine, tp, ResolutionSettings(chunk_knots=7), compare=False))
+    assert chunked.cycle_time == timing.cycle_time
+    np.testing.assert_array_equal(chunked.samples.position, timing.samples.position)
