@@ -55,6 +55,8 @@ class TimingSettings:
     margin: float = 0.98               # share of each velocity, acceleration and jerk limit planned for
     check_step: float = 0.005          # seconds between checks of a positioning move
     jerk_iterations: int = 5           # re-linearisations of the jerk rows (see _jerk_lp)
+    lp_window: int = 2000              # gridpoints per linear program; its last fifth, discarded,
+                                       # must exceed any stopping distance (see _jerk_lp)
 
 
 @dataclass
@@ -178,7 +180,7 @@ def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSetting
     acc = np.tile(amax, (n, 1))
     jerk = np.tile(act.jerk_max * settings.margin, (n, 1))
     for attempt in range(6):
-        pieces = _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, settings.jerk_iterations)
+        pieces = _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, settings.jerk_iterations, settings.lp_window)
         t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate)
         position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t, settings.rate)
         worst = ratios.max(axis=1)
@@ -319,8 +321,10 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400
     (TOPP-RA's optimum is the largest such profile), so that the linear row is
     conservative; the caller iterates with the solution as the reference. The objective
     is the duration's gradient at the reference. A window of the grid is solved with a
-    stop at its end and only its first ``window - overlap`` points are kept, so the next
-    window always has a feasible continuation (time and memory grow linearly)."""
+    stop at its end (x = x' = 0) and only its first ``window - overlap`` points are kept,
+    so the next window always has a feasible continuation (time and memory grow
+    linearly); with an overlap longer than any stopping distance the stop does not reach
+    back into the kept part, and the profile is that of one window."""
     from scipy.optimize import linprog
     from scipy.sparse import coo_matrix
 
@@ -350,10 +354,9 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400
         else:                             # continue from what the previous window kept
             xb[:2, 0] = xb[:2, 1] = x[start:start + 2]
             db[:2, 0] = db[:2, 1] = d[start:start + 2]
-        if stop < n - 1:
-            xb[-1] = 0.0                  # a stop at the window's end
-        else:
-            db[-1] = 0.0
+        if stop < n - 1:                  # a stop at the window's end, from which staying
+            xb[-1] = 0.0                  # at rest is a feasible continuation
+        db[-1] = 0.0
         rows, cols, vals, rhs = [], [], [], []
         count = 0
 
@@ -366,14 +369,17 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400
                 vals.append(np.broadcast_to(v, bound.shape).ravel())
             rhs.append(bound.ravel())
             count += bound.size
-        loc = np.arange(m)[:, None]
+        # (rows on the first two gridpoints of a continuing window hold already, and their
+        # fixed values may miss them by the solver's tolerance: they are left out)
+        first = 0 if start == 0 else 2
+        loc = np.arange(first, m)[:, None]
         for sign in (1.0, -1.0):          # acceleration at every gridpoint
-            add((loc, m + loc), (sign * d2[idx], sign * d1[idx] / 2), acc[idx])
+            add((loc, m + loc), (sign * d2[idx[first:]], sign * d1[idx[first:]] / 2), acc[idx[first:]])
         ki = np.arange(m - 1)[:, None]
         gi = idx[:-1]
         hk = h[gi][:, None]
         for end in (0, 1):                # jerk at both ends of every inner interval
-            on = (ref[gi + end] > 0) & (gi > 0) & (gi < n - 2)
+            on = (ref[gi + end] > 0) & (gi > 0) & (gi < n - 2) & (ki[:, 0] >= first // 2)
             g, kk = gi[on], ki[on]
             bound = jerk[g + end] / np.sqrt(ref[g + end])[:, None]
             for sign in (1.0, -1.0):
@@ -419,7 +425,7 @@ class _LinearProgramFailure(Exception):
     pass
 
 
-def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations):
+def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations, window=2000):
     """The jerk-limited profile of :func:`_jerk_lp`, in pieces between the points where
     the optimum itself (almost) stops (a corner of the path: s_dot there is below 3 % of
     its largest value), each piece from
@@ -446,7 +452,7 @@ def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations):
         s_p = fine
         xb[0] = xb[-1] = 0.0
         try:
-            x, d = _jerk_lp(cspl, s_p, xb, ac, je)
+            x, d = _jerk_lp(cspl, s_p, xb, ac, je, window=window, overlap=window // 5)
         except _LinearProgramFailure as e:
             raise RefusedError(f"the jerk-limited time parameterisation found no profile on the path "
                                f"parameter interval [{s_p[0]:.6g}, {s_p[-1]:.6g}] (linear program: {e})") from None
@@ -455,7 +461,7 @@ def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations):
             # box's top, so that each solution keeps the true (nonlinear) jerk rows
             cap = np.minimum(xb, f * np.maximum(x, 1e-4 * x.max()) + 0.01 * xb)
             try:
-                x, d = _jerk_lp(cspl, s_p, cap, ac, je)
+                x, d = _jerk_lp(cspl, s_p, cap, ac, je, window=window, overlap=window // 5)
             except _LinearProgramFailure:
                 break                     # keep the last solution, which holds the limits
         pieces.append((s_p, x, d))

@@ -145,3 +145,13 @@ def test_chunked_planning_equals_unchunked(plans):
     chunked = time_plan(machine, tp, resolve(machine, tp, ResolutionSettings(chunk_knots=7), compare=False))
     assert chunked.cycle_time == timing.cycle_time
     np.testing.assert_array_equal(chunked.samples.position, timing.samples.position)
+
+
+def test_the_jerk_program_in_short_windows_equals_one_window(plans):
+    """The raster's jerk-limited profiles (its cut and its positioning paths) solved 200
+    gridpoints at a time (each window stopping at its end, the last fifth discarded: 40
+    gridpoints, more than any stopping distance here) take the same time as in one window."""
+    machine, tp, res, timing = plans["raster_5axis.csv"]
+    windowed = time_plan(machine, tp, res, TimingSettings(lp_window=200))
+    assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
+    assert windowed.cycle_time == pytest.approx(timing.cycle_time, abs=2e-3)
