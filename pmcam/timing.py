@@ -52,7 +52,7 @@ class TimingSettings:
     feed: float | None = None          # length units per minute; None: the file's, else the machine's
     tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
     rate: float = 1000.0               # output samples per second
-    margin: float = 0.98               # share of each velocity, acceleration and jerk limit planned for
+    margin: float = 0.995              # share of each velocity, acceleration and jerk limit planned for
     check_step: float = 0.005          # seconds between checks of a positioning move
     jerk_iterations: int = 5           # re-linearisations of the jerk rows (see _jerk_lp)
     lp_window: int = 2000              # gridpoints per linear program; its last fifth, discarded,

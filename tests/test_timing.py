@@ -111,7 +111,7 @@ def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
 def test_a_straight_actuator_move_takes_the_jerk_limited_minimum_time(seed, distance):
     """One actuator moving along a straight line from rest to rest: the jerk-limited
     profile (linear program) takes no less than ruckig's time-optimal S-curve of the
-    same move, and at most 5 % more (2 % of it is the planning margin)."""
+    same move, and at most 5 % more (half a percent of it is the planning margin)."""
     from pmcam.timing import ruckig_move, time_path
     n = 101
     s = np.linspace(0.0, distance, n)
@@ -128,11 +128,11 @@ def test_a_straight_actuator_move_takes_the_jerk_limited_minimum_time(seed, dist
     np.testing.assert_allclose(timed.samples.position[-1], q[-1], atol=1e-12)
 
 
-@pytest.mark.parametrize("name, share", [("circle_6axis.csv", 1.05), ("helix_5axis.csv", 1.07)])
+@pytest.mark.parametrize("name, share", [("circle_6axis.csv", 1.04), ("helix_5axis.csv", 1.055)])
 def test_jerk_limiting_costs_little_over_the_optimum_on_smooth_paths(plans, name, share):
-    """On paths without corners the jerk-limited cut takes at most 5 % (circle) or 7 %
-    (helix: its centre limb turns 400 deg) longer than the velocity- and acceleration-
-    limited optimum at the full limits; 2 % of it is the planning margin."""
+    """On paths without corners the jerk-limited cut takes little longer than the
+    velocity- and acceleration-limited optimum at the full limits: +2.5 % on the circle,
+    +5.0 % on the helix (whose centre limb turns 400 deg)."""
     _, _, _, timing = plans[name]
     assert timing.cutting_optimum <= timing.cutting_time <= share * timing.cutting_optimum
 
