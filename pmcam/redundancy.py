@@ -658,26 +658,30 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     # torsion side of the previous segment (five-axis input); a plan starts at rest
     sign = float(np.sign(wrap_angle(machine.rest_pose[3] + machine.rest_pose[5])))
     for lo, hi in res.segments():
-        # smoothed knots first; should they leave the workspace somewhere no repair
-        # mends, the segment is solved again without smoothing
-        for smooth in ((True, False) if settings.smoothing_length > 0 else (False,)):
-            extra = np.zeros(0)
-            for round_ in range(settings.repair_rounds + 1):
-                seg = _solve_segment(res, lo, hi, extra, alpha_ends, sign, smooth)
+        extra = np.zeros(0)
+        for round_ in range(settings.repair_rounds + 1):
+            # the smoothed knots and, should they fail somewhere, the DP's own
+            candidates = []
+            for seg in _solve_segment(res, lo, hi, extra, alpha_ends, sign):
                 a_s, t_s = _to_samples(res, seg)
                 worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
-                # Repairs bisect the knot intervals that fail, at the interval midpoints
-                # (which do not depend on how the path is sampled) or around a failing sample.
                 bad_mid = _failing_midpoints(res, seg)
-                around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
-                around = around[(around >= 0) & (around < len(seg.s) - 1)]
-                split = np.union1d(bad_mid, around)
-                hopeless = not seg.summary.feasible.all()
-                if split.size == 0 or hopeless or round_ == settings.repair_rounds:
+                candidates.append((int((worst < 0).sum()) + bad_mid.size, seg, a_s, t_s, worst, bad_mid))
+                if candidates[-1][0] == 0:
                     break
-                extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
-            if hopeless or not ((worst < 0).any() or bad_mid.size):
+            # Repairs bisect the knot intervals that fail (those of the DP's own choice), at
+            # the interval midpoints (which do not depend on how the path is sampled) or
+            # around a failing sample.
+            failures, seg, a_s, t_s, worst, bad_mid = candidates[-1]
+            around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
+            around = around[(around >= 0) & (around < len(seg.s) - 1)]
+            split = np.union1d(bad_mid, around)
+            hopeless = not seg.summary.feasible.all()
+            if split.size == 0 or hopeless or round_ == settings.repair_rounds:
                 break
+            extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
+        # the candidate that fails least, the smoothed one on a tie
+        failures, seg, a_s, t_s, worst, bad_mid = min(candidates, key=lambda c: c[0])
         alpha[lo:hi], tau[lo:hi] = a_s, t_s
         segments.append(seg)
         if toolpath.five_axis:
@@ -776,7 +780,7 @@ class _Scores:
             self._file.close()
 
 
-def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smooth=True) -> SegmentKnots:
+def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> list[SegmentKnots]:
     """Solve one segment. ``sign`` (five-axis input): keep the tool torsion on that side of
     zero if every knot can, since a positioning move cannot cross the untwisted band
     between segments that chose opposite sides.
@@ -785,7 +789,11 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smoo
     float32, on disk beyond one chunk), and the floor's max-min DP and the DP run over
     the chunks in turn, the DP keeping its value at each chunk's start and recomputing a
     chunk's choices from there on the way back: the same arithmetic in the same order as
-    one pass over all knots, so the choice does not depend on the chunking."""
+    one pass over all knots, so the choice does not depend on the chunking.
+
+    Returns the segment with its knots smoothed (:func:`smooth_knots`) and, when the
+    smoothing is on, the same segment with the DP's and the refinement's own knots (for
+    where the smoothed curve fails between knots and the other does not)."""
     s_k = res.knots(lo, hi, extra)
     pos, rot = res.path.interpolate(res.s, s_k, lo, hi)
     pinned = _interp_pinned(res, lo, hi, s_k)
@@ -831,10 +839,12 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smoo
                                    for a in range(0, k, chunk)])
         alpha = np.zeros(k)
         tau = np.zeros(k)
+        raw = (np.zeros(k), np.zeros(k))
         # Knots no state makes feasible split the segment into islands, each solved on its
         # own; the infeasible knots take the state nearest to feasibility (for reports).
         jt, ia = np.unravel_index(summary.nearest, (p, m))
         alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], summary.taus[jt[~feasible]]
+        raw[0][:], raw[1][:] = alpha, tau
         for a, b in _runs(feasible):
             sl = slice(a, b)
             ia, it, weights, floor = _solve_run(res, s_k[sl], lambda u, v: view(a + u, a + v), chunk,
@@ -843,18 +853,23 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0, smoo
             ta = np.unwrap(summary.taus[it]) if len(res.taus) > 1 else np.zeros(len(ia))
             al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
                                 weights, np.diff(s_k[sl]), floor)
-            if smooth:
+            raw[0][sl], raw[1][sl] = al, ta
+            if res.settings.smoothing_length > 0:
                 al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
                                       al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
             alpha[sl], tau[sl] = al, ta
     finally:
         scores.close()
-    if pinned is not None:
-        tau = np.where(np.isnan(pinned), tau, pinned)
-    if alpha_ends is not None:           # the clamped B-spline passes through its end values
-        alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
-        alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
-    return SegmentKnots(lo, hi, s_k, alpha, tau, summary.best_over_tau, summary, pos, rot, pinned)
+    out = []
+    for alpha, tau in [(alpha, tau)] + ([raw] if res.settings.smoothing_length > 0 else []):
+        if pinned is not None:
+            tau = np.where(np.isnan(pinned), tau, pinned)
+        if alpha_ends is not None:           # the clamped B-spline passes through its end values
+            alpha = alpha.copy()
+            alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
+            alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
+        out.append(SegmentKnots(lo, hi, s_k, alpha, tau, summary.best_over_tau, summary, pos, rot, pinned))
+    return out
 
 
 def _solve_run(res: Resolver, s_knots, view, chunk, circular_t):
