@@ -18,8 +18,11 @@ Jerk. Actuator i's jerk along the path is s_dot (q_i''' x + 1.5 q_i'' x' + 0.5 q
 with x = s_dot^2 a function of s. A linear program over x and x' at the gridpoints (x a
 C1 piecewise quadratic, so the acceleration is continuous) keeps it within the limits,
 below the TOPP-RA optimum, linearised at the optimum and then at its own solution
-(:func:`_jerk_lp`), in pieces between the path's corners, where the optimum stops
-anyway. The samples come from that exact profile (quadrature and Newton's method) and
+(:func:`_jerk_lp`), in pieces between the points where the optimum stops anyway. At
+the corners of the programmed path (its actuator chords turn by more than CORNER_DEG)
+the machine stops, and each stretch between them has its own actuator spline: one
+spline through a corner would ring, its third derivative large for several knots on
+either side. The samples come from that exact profile (quadrature and Newton's method) and
 are checked against every limit by finite differences; a limit that a sample exceeds is
 tightened around it and the program solved again. The last resort slows the whole
 segment uniformly (velocity by k, acceleration by k^2, jerk by k^3).
@@ -132,10 +135,69 @@ class _Timed:
     alpha_ends: tuple = (0.0, 0.0)                # centre-limb angles at the ends (positioning paths)
 
 
+CORNER_DEG = 20.0       # a turn of the actuator path's chords beyond this is a corner
+
+
+def corners(q) -> np.ndarray:
+    """Interior sample indices (of q (k, 7)) where the actuator path turns by more than
+    CORNER_DEG between consecutive chords: corners of the programmed path, which a
+    cubic spline through them would round with a ringing third derivative on either side."""
+    if len(q) < 3:
+        return np.zeros(0, dtype=int)
+    chord = np.diff(q, axis=0)
+    norm = np.linalg.norm(chord, axis=1)
+    moving = norm > 1e-12 * max(norm.max(), 1e-300)
+    u = chord / np.where(moving, norm, 1.0)[:, None]
+    cos = np.einsum("ij,ij->i", u[:-1], u[1:])
+    turn = moving[:-1] & moving[1:] & (cos < math.cos(math.radians(CORNER_DEG)))
+    return np.flatnonzero(turn) + 1
+
+
+def _pieces_at_corners(s, q):
+    """(start, stop) sample ranges between corners (each corner in both), or one range."""
+    cut = np.concatenate([[0], corners(q), [len(s) - 1]])
+    return [(int(a), int(b) + 1) for a, b in zip(cut[:-1], cut[1:])]
+
+
+def _at_least(count, s, q, sigma, feed, rows):
+    """A stretch with fewer than ``count`` samples, resampled evenly in s along its own
+    spline (a line through two samples), so that TOPP-RA has gridpoints between its
+    rests; feed: the stretch's slowest."""
+    if len(s) >= count:
+        return s, q, sigma, feed, rows
+    from scipy.interpolate import CubicSpline
+    fine = np.linspace(s[0], s[-1], count)
+    return (fine, CubicSpline(s, q)(fine) if len(s) > 2 else q[0] + np.outer((fine - s[0]) / (s[-1] - s[0]), q[-1] - q[0]),
+            np.interp(fine, s, sigma), np.full(count, np.min(feed[1:]) if len(feed) > 1 else feed[0]),
+            np.interp(fine, s, rows))
+
+
 def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> _Timed:
     """Time-parameterise one path: s (k,) increasing, q (k, 7) actuators, sigma (k,) TCP
     arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
     none), rows (k,) toolpath rows of the samples (for reports).
+
+    At the path's corners (:func:`corners`) the machine stops: each stretch between them
+    has its own actuator spline and is timed from rest to rest (:func:`_time_stretch`)."""
+    parts = [_time_stretch(machine, *_at_least(8, s[a:b], q[a:b], sigma[a:b] - sigma[a], feed[a:b], rows[a:b]),
+                           settings) for a, b in _pieces_at_corners(s, q)]
+    if len(parts) == 1:
+        return parts[0]
+    offsets = np.concatenate([[0.0], np.cumsum([p.grid_s[-1] for p in parts])])
+    total = sum(p.duration for p in parts)
+
+    def joined(name):             # the corner gridpoint appears once
+        return np.concatenate([getattr(p, name)[(1 if i else 0):] for i, p in enumerate(parts)])
+    return _Timed(Samples.concatenate([p.samples for p in parts]), sum(p.optimum for p in parts), total,
+                  np.concatenate([p.grid_s[(1 if i else 0):] + offsets[i] for i, p in enumerate(parts)]),
+                  joined("grid_sd"), joined("grid_rows"), joined("binding"),
+                  sum(p.executed_at_feed * p.duration for p in parts) / max(total, 1e-300),
+                  np.unique(np.concatenate([p.executed_slow_rows for p in parts])))
+
+
+def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> _Timed:
+    """Time one stretch of path without corners, from rest to rest (the arguments of
+    :func:`time_path`).
 
     TOPP-RA gives the velocity- and acceleration-limited optimum (within the margins);
     a linear program below it adds the jerk limits (:func:`_jerk_lp`); the profile is
@@ -857,8 +919,9 @@ def _tcp_deviation(machine, s, q, programmed_mid, poses):
     import toppra as ta
     if len(s) < 2:
         return 0.0, np.zeros(0)
-    spline = ta.SplineInterpolator(s - s[0], q)
-    q_mid = spline((s[:-1] + s[1:]) / 2 - s[0])
+    # the actuator splines that time_path follows: one per stretch between corners
+    q_mid = np.concatenate([ta.SplineInterpolator(s[a:b] - s[a], q[a:b])((s[a:b - 1] + s[a + 1:b]) / 2 - s[a])
+                            for a, b in _pieces_at_corners(s, q)])
     fk = forward_kinematics(machine.geometry, q_mid, poses[:-1])   # warm start: the point before
     tcp_mid = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))[:, :3, 3]
     worst = np.linalg.norm(tcp_mid - programmed_mid, axis=1)

@@ -155,3 +155,19 @@ def test_the_jerk_program_in_short_windows_equals_one_window(plans):
     windowed = time_plan(machine, tp, res, TimingSettings(lp_window=200))
     assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
     assert windowed.cycle_time == pytest.approx(timing.cycle_time, abs=2e-3)
+
+
+def test_the_raster_stops_at_its_corners_and_loses_little_more(plans):
+    """The raster's stepovers turn the actuator path sharply: twelve corners (two at
+    each of its six stepovers) and none inside the rows; the smooth paths have none.
+    The machine stops exactly there, and each jerk-limited stop and start costs about
+    a / j = 0.05 s more than the velocity- and acceleration-limited optimum's."""
+    from pmcam.timing import corners
+    machine, _, res, timing = plans["raster_5axis.csv"]
+    found = corners(res.actuators)
+    np.testing.assert_array_equal(found, [r + d for r in (60, 121, 182, 243, 304, 365) for d in (0, 1)])
+    for name in ("helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv"):
+        assert corners(plans[name][2].actuators).size == 0
+    act = machine.actuators
+    per_corner = float(np.max(act.acceleration_max / act.jerk_max))
+    assert timing.cutting_optimum <= timing.cutting_time <= timing.cutting_optimum + 1.2 * len(found) * per_corner
