@@ -206,36 +206,19 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
     gridpoints around it by the excess and the program solved again; after a few rounds
     the profile is slowed uniformly until every limit holds."""
     import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
     from scipy.interpolate import CubicSpline
 
     ta.setup_logging("WARNING")
     act = machine.actuators
     s0 = s - s[0]
-    path = ta.SplineInterpolator(s0, np.column_stack([q, sigma, s0]))
+    path = ta.SplineInterpolator(s0, np.column_stack([q, sigma]))
     cspl = CubicSpline(s0, q)            # the same spline as toppra's, with its third derivative
-    vmax = act.velocity_max * settings.margin
     amax = act.acceleration_max * settings.margin
-    big = 1e12
-    feed_limit = np.where(np.isfinite(feed), feed, big)
-
-    def velocity_limits(x):
-        i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
-        lim = np.full((9, 2), [-big, big])
-        lim[:7, 0], lim[:7, 1] = -vmax, vmax
-        lim[7, 1] = feed_limit[i]
-        return lim
-
-    alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big], [-big, big]]])
+    feed_limit = np.where(np.isfinite(feed), feed, 1e12)
     optimum = _optimum_duration(machine, path, s0, feed_limit)
-    instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(velocity_limits),
-                            constraint.JointAccelerationConstraint(alim)], path, gridpoints=s0,
-                           parametrizer="ParametrizeConstAccel")
-    _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
-    if sd is None or not np.all(np.isfinite(sd)):
+    instance, sd = _toppra(path, s0, feed_limit, act.velocity_max * settings.margin, amax)
+    if sd is None:
         raise _toppra_failure(machine, instance, path, s0, rows)
-    sd = np.maximum(sd, 0.0)
     binding = _binding_limits(machine, path, s0, sd, feed_limit, settings)
     xbar = sd ** 2
     n = len(s0)
@@ -300,28 +283,36 @@ def _actuator_samples(machine, path, s, sd, sdd, rate):
     return position, velocity, acceleration, ratios
 
 
-def _optimum_duration(machine, path, s0, feed_limit) -> float:
-    """Duration of the velocity- and acceleration-limited optimum at the full limits (the
-    reference the jerk-limited trajectory is measured against)."""
+def _toppra(path, s0, feed_limit, vmax, amax):
+    """TOPP-RA on the 8-DOF path (7 actuators, then the TCP arc length with the feed as its
+    velocity limit) over the gridpoints s0. Returns the instance and s_dot (None where
+    toppra found no parameterisation)."""
     import toppra.algorithm as algo
     import toppra.constraint as constraint
-    act = machine.actuators
     big = 1e12
 
-    def limits(x):
+    def velocity_limits(x):
         i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
-        lim = np.full((9, 2), [-big, big])
-        lim[:7, 0], lim[:7, 1] = -act.velocity_max, act.velocity_max
+        lim = np.full((8, 2), [-big, big])
+        lim[:7, 0], lim[:7, 1] = -vmax, vmax
         lim[7, 1] = feed_limit[i]
         return lim
-    alim = np.vstack([np.column_stack([-act.acceleration_max, act.acceleration_max]), [[-big, big], [-big, big]]])
-    instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(limits),
+    alim = np.vstack([np.column_stack([-amax, amax]), [[-big, big]]])
+    instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(velocity_limits),
                             constraint.JointAccelerationConstraint(alim)], path, gridpoints=s0,
                            parametrizer="ParametrizeConstAccel")
     _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
+    if sd is None or not np.all(np.isfinite(sd)):
+        return instance, None
+    return instance, np.maximum(sd, 0.0)
+
+
+def _optimum_duration(machine, path, s0, feed_limit) -> float:
+    """Duration of the velocity- and acceleration-limited optimum at the full limits (the
+    reference the jerk-limited trajectory is measured against)."""
+    _, sd = _toppra(path, s0, feed_limit, machine.actuators.velocity_max, machine.actuators.acceleration_max)
     if sd is None:
         return float("nan")
-    sd = np.maximum(sd, 0.0)
     return float(np.sum(2.0 * np.diff(s0) / np.maximum(sd[:-1] + sd[1:], 1e-300)))
 
 
@@ -362,7 +353,7 @@ def _binding_limits(machine, path, s0, sd, feed_limit, settings) -> np.ndarray:
     return np.argmax(ratios, axis=1)
 
 
-def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400):
+def _jerk_lp(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
     """The jerk-limited profile x = s_dot^2 on the grid s0 (k,) below the TOPP-RA optimum
     ``xbar`` (k,), by linear programming in overlapping windows. Returns x and its slope
     dx/ds at the gridpoints, (k,) each.
@@ -378,11 +369,11 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400
         |q' d/2 + q'' x| <= acc   at every gridpoint,
         sqrt(x) |q''' x + 1.5 q'' d + 0.5 q' x''| <= jerk   at both ends of every interval.
 
-    The jerk row is linearised at sqrt(reference), by default sqrt(xbar), which bounds
-    sqrt(x) from above for every profile that keeps the velocity and acceleration limits
-    (TOPP-RA's optimum is the largest such profile), so that the linear row is
-    conservative; the caller iterates with the solution as the reference. The objective
-    is the duration's gradient at the reference. A window of the grid is solved with a
+    The jerk row is linearised at sqrt(xbar), which bounds sqrt(x) from above (x <= xbar
+    is a bound; TOPP-RA's optimum is the largest profile that keeps the velocity and
+    acceleration limits), so that the linear row is conservative; the caller solves again
+    with xbar a narrower box around the solution. The objective is the duration's
+    gradient at xbar. A window of the grid is solved with a
     stop at its end (x = x' = 0) and only its first ``window - overlap`` points are kept,
     so the next window always has a feasible continuation (time and memory grow
     linearly); with an overlap longer than any stopping distance the stop does not reach
@@ -394,7 +385,7 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, reference=None, window=2000, overlap=400
     d1, d2 = cspl(s0, 1), cspl(s0, 2)
     h = np.diff(s0)
     d3 = cspl(s0[:-1] + h / 2, 3)                      # (k-1, 7) per interval
-    ref = np.maximum(xbar if reference is None else reference, 0.0)
+    ref = np.maximum(xbar, 0.0)
     weight = (np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]])) / np.maximum(
         ref, 1e-4 * max(ref.max(), 1e-300)) ** 1.5
     weight /= max(weight.max(), 1e-300)              # (a well-scaled program for HiGHS)
