@@ -78,6 +78,7 @@ LOG_WARNING = 3                  # foxglove.Log level
 class LogSettings:
     log_rate: float = 20.0       # Hz: /joints, /tf, /tcp, /metrics (an hour-long plan stays small)
     scene_rate: float = 10.0     # Hz: /scene, a viewer's frame rate
+    path_points: int = 20_000    # the most toolpath points the /scene line shows
 
 
 def _stamp(ns: int) -> dict:
@@ -215,7 +216,9 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
             ]
             if j == 0:
                 entities.append(_entity(stamp, "base", 1, [_vec(p, scale) for p in base_pts], (0.6, 0.6, 0.6, 1.0), 0.004))
-                path_base = (machine.workpiece_in_base[:3, :3] @ toolpath.positions.T).T + machine.workpiece_in_base[:3, 3]
+                shown = preview_rows(toolpath, log.path_points)
+                path_base = ((machine.workpiece_in_base[:3, :3] @ toolpath.positions[shown].T).T
+                             + machine.workpiece_in_base[:3, 3])
                 entities.append(_entity(stamp, "toolpath", 0, [_vec(p, scale) for p in path_base],
                                         (0.1, 0.8, 0.3, 1.0), 0.001))
             yield stamp, "/scene", {"deletions": [], "entities": entities}
@@ -252,6 +255,17 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
                               media_type="application/toml", data=machine.to_toml().encode())
         writer.finish()
     return counts
+
+
+def preview_rows(toolpath, most: int) -> np.ndarray:
+    """Rows of the toolpath that the /scene line shows: all of them up to ``most``, else
+    ``most`` spread evenly along the rows, with every rapid row and the last one (a
+    million-pose finishing path would otherwise put a million points in one message)."""
+    n = len(toolpath.positions)
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.concatenate([np.linspace(0, n - 1, most).round().astype(int),
+                                     np.flatnonzero(toolpath.rapid), [n - 1]]))
 
 
 def _entity(stamp, ident, line_type, points, color, thickness):

@@ -690,8 +690,8 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     poses = _sample_poses(res, 0, n, tau)
     actuators = np.empty((n, 7))
     per_sample = {k: np.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
-    for a in range(0, n, 65536):
-        b = min(a + 65536, n)
+    for a in range(0, n, SAMPLE_CHUNK):
+        b = min(a + SAMPLE_CHUNK, n)
         result = evaluate_constraints(machine, poses[a:b], alpha[a:b, None])
         d = result.dexterity
         per_sample["kappa_v"][a:b], per_sample["kappa_w"][a:b] = d.kappa_v[:, 0], d.kappa_w[:, 0]
@@ -1062,14 +1062,23 @@ def _to_samples(res: Resolver, seg: SegmentKnots):
     return a_s, t_s
 
 
+SAMPLE_CHUNK = 8192     # samples evaluated at once (the transients run to a few KB a sample)
+
+
 def _sample_poses(res: Resolver, lo, hi, tau):
-    return res.path.platform_poses(res.path.positions[lo:hi], res.path.rotations[lo:hi],
-                                   tau if res.path.five_axis else None)
+    """Platform poses (hi - lo, 6) of samples lo..hi-1 at torsions tau, a chunk at a time."""
+    out = np.empty((hi - lo, 6))
+    for a in range(lo, hi, SAMPLE_CHUNK):
+        b = min(a + SAMPLE_CHUNK, hi)
+        out[a - lo:b - lo] = res.path.platform_poses(res.path.positions[a:b], res.path.rotations[a:b],
+                                                     tau[a - lo:b - lo] if res.path.five_axis else None)
+    return out
 
 
 def _evaluate_samples(res: Resolver, lo, hi, alpha, tau):
     poses = _sample_poses(res, lo, hi, tau)
-    dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective)
+    dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective,
+                                 chunk=SAMPLE_CHUNK // 72)
     return dex[:, 0], worst[:, 0]
 
 

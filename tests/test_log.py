@@ -2,6 +2,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 from mcap.reader import make_reader
@@ -142,3 +143,14 @@ def test_inspect_rejects_a_truncated_log(plan_log, tmp_path):
     assert result.output.startswith(f"pmcam: error: {path}: truncated")
     with pytest.raises(LogFileError):
         read_log(path)
+
+
+def test_the_scene_shows_at_most_so_many_toolpath_points_with_every_rapid(seed):
+    from pmcam.log import preview_rows
+    from pmcam.toolpath import read_toolpath
+    tp = read_toolpath(SAMPLES / "rapids_5axis.csv", seed)
+    np.testing.assert_array_equal(preview_rows(tp, 1000), np.arange(123))
+    shown = preview_rows(tp, 20)
+    assert len(shown) <= 20 + 3 and shown[0] == 0 and shown[-1] == 122
+    assert set(np.flatnonzero(tp.rapid)) <= set(shown)
+    assert np.all(np.diff(shown) > 0) and np.max(np.diff(shown)) <= 7
