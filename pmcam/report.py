@@ -214,7 +214,8 @@ def format_timing(t: dict, unit: str) -> list[str]:
              f"at the commanded feed; largest TCP deviation {t['max_tcp_deviation']:.2g} {unit}"]
     reds = t["feed_reductions"]
     if reds:
-        lines.append(f"feed reduced in {len(reds)} row range(s), for example:")
+        lines.append(f"feed reduced in {len(reds)} row range(s)" + (", the first 8:" if len(reds) > 8 else ":")
+                     + " (the limits that bound there, most rows first)")
         for r in reds[:8]:
             rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
             lines.append(f"  rows {rows:>11}: {r['limit']}")

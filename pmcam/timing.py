@@ -942,10 +942,17 @@ def _feed_report(timed: _Timed):
 
 
 def _merge_reductions(reds):
-    out = []
-    for row, limit in reds:
-        if out and out[-1]["limit"] == limit and row - out[-1]["last_row"] <= 1:
-            out[-1]["last_row"] = max(out[-1]["last_row"], row)
+    """Runs of consecutive rows where the feed was reduced, each with the limits that
+    bound there, most rows first (``limit``: them joined by commas)."""
+    runs = []
+    for row, limit in sorted(reds):
+        if runs and row - runs[-1][-1][0] <= 1:
+            runs[-1].append((row, limit))
         else:
-            out.append({"first_row": row, "last_row": row, "limit": limit})
+            runs.append([(row, limit)])
+    out = []
+    for run in runs:
+        names = [limit for _, limit in run]
+        order = sorted(dict.fromkeys(names), key=lambda x: -names.count(x))
+        out.append({"first_row": run[0][0], "last_row": run[-1][0], "limit": ", ".join(order)})
     return out

@@ -91,9 +91,11 @@ def test_positioning_moves_stay_in_the_workspace(plans, name):
 def test_feed_reductions_name_a_limit(plans):
     _, _, _, timing = plans["helix_5axis.csv"]
     assert timing.reductions
-    for r in timing.reductions:
+    for r, after in zip(timing.reductions, timing.reductions[1:] + [None]):
         assert r["first_row"] <= r["last_row"]
-        assert r["limit"] == "jerk" or r["limit"].split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
+        assert after is None or after["first_row"] > r["last_row"] + 1      # runs are merged
+        for limit in r["limit"].split(", "):
+            assert limit == "jerk" or limit.split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
 
 
 def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
