@@ -124,7 +124,7 @@ def test_a_straight_actuator_move_takes_the_jerk_limited_minimum_time(seed, dist
     assert best - 1e-3 <= timed.duration <= 1.05 * best
     act = seed.actuators
     v = np.diff(timed.samples.position, axis=0) * 1000
-    a, j = np.diff(v, axis=0) * 1000, np.diff(v, 2, axis=0) * 1e6
+    a = np.diff(v, axis=0) * 1000
     assert np.abs(v).max() <= act.velocity_max[0] and np.abs(a).max() <= act.acceleration_max[0] * (1 + 1e-6)
     assert np.abs(np.diff(a, axis=0) * 1000).max() <= act.jerk_max[0] * (1 + 1e-6)
     np.testing.assert_allclose(timed.samples.position[-1], q[-1], atol=1e-12)
@@ -149,12 +149,22 @@ def test_chunked_planning_equals_unchunked(plans):
     np.testing.assert_array_equal(chunked.samples.position, timing.samples.position)
 
 
-def test_the_jerk_program_in_short_windows_equals_one_window(plans):
-    """The raster's jerk-limited profiles (its cut and its positioning paths) solved 200
-    gridpoints at a time (each window stopping at its end, the last fifth discarded: 40
-    gridpoints, more than any stopping distance here) take the same time as in one window."""
-    machine, tp, res, timing = plans["raster_5axis.csv"]
-    windowed = time_plan(machine, tp, res, TimingSettings(lp_window=200))
+def test_the_jerk_program_in_short_windows_equals_one_window(plans, monkeypatch):
+    """The helix's jerk-limited profiles (its cut has 289 gridpoints, its positioning
+    paths up to 288) solved 150 gridpoints at a time (each window stopping at its end,
+    the last fifth discarded: 30 gridpoints, more than any stopping distance here) take
+    the same time as in one window."""
+    import pmcam.timing as timing_module
+    machine, tp, res, timing = plans["helix_5axis.csv"]
+    sizes = []
+    solve = timing_module._jerk_lp
+
+    def spy(cspl, s0, *args, **kwargs):
+        sizes.append(len(s0))
+        return solve(cspl, s0, *args, **kwargs)
+    monkeypatch.setattr(timing_module, "_jerk_lp", spy)
+    windowed = time_plan(machine, tp, res, TimingSettings(lp_window=150))
+    assert max(sizes) > 150                                  # some programs did run in windows
     assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
     assert windowed.cycle_time == pytest.approx(timing.cycle_time, abs=2e-3)
 
