@@ -454,9 +454,11 @@ def _window_max_circular(f, through, c, width, out, arg, circular=True):
 
 @njit(cache=True)
 def _bottleneck_pass(score, passable, wa, wt, circular_t, value):
-    """Rows 1.. of the max-min DP of :func:`_bottleneck`, from ``value`` (p, m), the best
-    minimum reaching each state of row 0, updated in place to that of the last row (so
-    that a long run of knots can be processed a chunk at a time)."""
+    """Rows 1.. of the max-min DP that gives the dexterity floor's reference (the best
+    achievable minimum of score along a path obeying the transitions of :func:`_dp`),
+    from ``value`` (p, m), the best minimum reaching each state of row 0, updated in
+    place to that of the last row (so that a long run of knots can be processed a chunk
+    at a time)."""
     kn, p, m = score.shape
     nxt = np.empty((p, m))
     for k in range(1, kn):
@@ -484,14 +486,6 @@ def _bottleneck_pass(score, passable, wa, wt, circular_t, value):
                                 best = value[jj, ii]
                 nxt[j, i] = min(best, score[k, j, i])
         value[:, :] = nxt
-
-
-def _bottleneck(score, passable, wa, wt, circular_t=True):
-    """The best achievable minimum of score along a path obeying the transitions of
-    :func:`_dp` (max over paths of min over knots): the floor's reference."""
-    value = np.ascontiguousarray(score[0], dtype=np.float64).copy()
-    _bottleneck_pass(score, passable, wa, wt, circular_t, value)
-    return value.max()
 
 
 @njit(cache=True)
@@ -876,8 +870,9 @@ def _solve_run(res: Resolver, s_knots, view, chunk, circular_t):
     """The DP over a run of knots that all have a feasible state, ``view(u, v)`` giving the
     scores of its knots u..v-1: the dexterity floor (a share of the max-min DP's best),
     then the DP, forward over the chunks keeping the value at each chunk's start and
-    backward recomputing each chunk's choices. Returns the alpha and torsion indices (K,),
-    the trapezoid weights and the floor used."""
+    backward recomputing each earlier chunk's choices (the last chunk's, and so those
+    of a run that fits one chunk, come from the forward pass). Returns the alpha and
+    torsion indices (K,), the trapezoid weights and the floor used."""
     settings = res.settings
     k = len(s_knots)
     ds = np.diff(s_knots)
@@ -913,9 +908,8 @@ def _solve_run(res: Resolver, s_knots, view, chunk, circular_t):
             if value is None:
                 value = _dp_start(sc[0], weights[0])
             checkpoints.append(value.copy())
-            rows = v - u
-            arg = np.empty((rows, *sc.shape[1:]), dtype=np.int32), np.empty((rows, *sc.shape[1:]), dtype=np.int32)
-            _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t, value, *arg)
+            args = tuple(np.empty((v - u, *sc.shape[1:]), dtype=np.int32) for _ in range(2))
+            _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t, value, *args)
         found, bj, bi = _best_state(value)
         if found:
             floor = attempt_floor
@@ -924,14 +918,14 @@ def _solve_run(res: Resolver, s_knots, view, chunk, circular_t):
     it = np.zeros(k, dtype=np.int64)
     if not found:
         return ia, it, weights, 0.0
-    for (u, v), start in zip(reversed(spans), reversed(checkpoints)):
-        sc, passable = scored(u, v, floor)
-        value = start.copy()
-        rows = v - u
-        arg_a = np.empty((rows, *sc.shape[1:]), dtype=np.int32)
-        arg_t = np.empty((rows, *sc.shape[1:]), dtype=np.int32)
-        _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t, value, arg_a, arg_t)
-        ca_idx, ct_idx = _dp_backtrack(arg_a, arg_t, bj, bi)
+    for c in range(len(spans) - 1, -1, -1):
+        u, v = spans[c]
+        if c < len(spans) - 1:         # (the last chunk's choices are still those of the forward pass)
+            sc, passable = scored(u, v, floor)
+            args = tuple(np.empty((v - u, *sc.shape[1:]), dtype=np.int32) for _ in range(2))
+            _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], circular_t,
+                     checkpoints[c].copy(), *args)
+        ca_idx, ct_idx = _dp_backtrack(*args, bj, bi)
         ia[u:v], it[u:v] = ca_idx, ct_idx
         bj, bi = int(ct_idx[0]), int(ca_idx[0])
     return ia, it, weights, floor
