@@ -1,0 +1,149 @@
+"""Long per-row arrays (toolpath rows, per-row results, trajectory samples): in memory
+while short, on disk when long, and the chunks in which code walks them.
+
+No frames or units: this is storage. Shapes are any ``(n, ...)``; n is the row count.
+
+An array of more than ``LIMITS.memory_rows`` rows lives in a memory-mapped temporary
+file (in ``$PMCAM_TMPDIR``, else the system's temporary directory), unlinked as soon as
+it is mapped, so nothing is left behind even if the process is killed. Its pages are
+page cache: the kernel writes them back and reclaims them, and :func:`release` drops them
+from the process's resident set, which every walk through :func:`chunks` does after each
+chunk. So the resident memory of a plan stays bounded however many rows it has; the
+disk holds a few hundred bytes a row.
+
+Code walks long arrays ``LIMITS.chunk_rows`` rows at a time (:func:`chunks`). Per-row
+arithmetic does not depend on where an array lives or on the chunk size (running sums
+carry across chunks in the same order), so neither changes a result; tests plan with
+both tiny and default limits and compare.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import mmap
+import os
+import tempfile
+import weakref
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Limits:
+    memory_rows: int = 1 << 18      # arrays with more rows than this go to disk
+    chunk_rows: int = 8192          # rows walked at once
+
+
+LIMITS = Limits()
+_MAPS: "weakref.WeakSet[mmap.mmap]" = weakref.WeakSet()
+
+
+@contextlib.contextmanager
+def limits(**changes):
+    """Run a block with other :class:`Limits` (tests use tiny ones)."""
+    global LIMITS
+    saved = LIMITS
+    LIMITS = replace(LIMITS, **changes)
+    try:
+        yield LIMITS
+    finally:
+        LIMITS = saved
+
+
+def _directory() -> str:
+    return os.environ.get("PMCAM_TMPDIR") or tempfile.gettempdir()
+
+
+def _temporary():
+    return tempfile.TemporaryFile(prefix="pmcam-", suffix=".rows", dir=_directory())
+
+
+def _mapped(handle, nbytes: int) -> mmap.mmap:
+    """A shared mapping of the first ``nbytes`` of an open (unlinked) temporary file."""
+    with handle:
+        handle.flush()
+        if os.fstat(handle.fileno()).st_size < nbytes:
+            handle.truncate(nbytes)
+        return mmap.mmap(handle.fileno(), max(nbytes, 1))
+
+
+def _view(mm: mmap.mmap, shape, dtype) -> np.ndarray:
+    _MAPS.add(mm)
+    count = int(np.prod(shape))
+    return np.frombuffer(mm, dtype=dtype, count=count).reshape(shape)
+
+
+def on_disk(array: np.ndarray) -> bool:
+    """True when ``array`` (or the array it views) is a mapped temporary file."""
+    while isinstance(array, np.ndarray):
+        array = array.base
+    return isinstance(array, memoryview) and isinstance(array.obj, mmap.mmap)
+
+
+def empty(shape, dtype=float) -> np.ndarray:
+    """A new writable array, on disk when it has more than ``LIMITS.memory_rows`` rows."""
+    shape = (shape,) if np.isscalar(shape) else tuple(shape)
+    dtype = np.dtype(dtype)
+    if shape[0] <= LIMITS.memory_rows:
+        return np.empty(shape, dtype)
+    return _view(_mapped(_temporary(), int(np.prod(shape)) * dtype.itemsize), shape, dtype)
+
+
+def full(shape, value, dtype=float) -> np.ndarray:
+    out = empty(shape, dtype)
+    for a, b in chunks(0, len(out)):
+        out[a:b] = value
+    return out
+
+
+def chunks(lo: int, hi: int, size: int | None = None):
+    """(a, b) row ranges covering lo..hi-1, ``LIMITS.chunk_rows`` at a time; after each
+    the pages of on-disk arrays leave the resident set."""
+    size = size or LIMITS.chunk_rows
+    for a in range(lo, hi, size):
+        yield a, min(a + size, hi)
+        release()
+
+
+def release():
+    """Drop the pages of every on-disk array from this process's resident set (their
+    contents stay in the file; the next access reads them back)."""
+    for mm in list(_MAPS):
+        with contextlib.suppress(ValueError):      # closed meanwhile
+            mm.madvise(mmap.MADV_DONTNEED)
+
+
+class Builder:
+    """Rows appended in blocks, of a known dtype and row shape; :meth:`finish` gives one
+    array (in memory, or on disk once more than ``LIMITS.memory_rows`` rows came)."""
+
+    def __init__(self, row_shape=(), dtype=float):
+        self.row_shape, self.dtype = tuple(row_shape), np.dtype(dtype)
+        self.blocks: list[np.ndarray] = []
+        self.rows = 0
+        self._file = None
+
+    def append(self, block):
+        block = np.ascontiguousarray(block, dtype=self.dtype).reshape((-1, *self.row_shape))
+        if block.size == 0:
+            return
+        self.rows += len(block)
+        if self._file is None:
+            self.blocks.append(block)
+            if self.rows > LIMITS.memory_rows:        # spill what came so far
+                self._file = _temporary()
+                for b in self.blocks:
+                    self._file.write(memoryview(b).cast("B"))
+                self.blocks = []
+        else:
+            self._file.write(memoryview(block).cast("B"))
+
+    def finish(self) -> np.ndarray:
+        shape = (self.rows, *self.row_shape)
+        if self._file is None:
+            if not self.blocks:
+                return np.empty(shape, self.dtype)
+            return np.concatenate(self.blocks) if len(self.blocks) > 1 else self.blocks[0].copy()
+        nbytes = self.rows * int(np.prod(self.row_shape, dtype=int)) * self.dtype.itemsize
+        return _view(_mapped(self._file, nbytes), shape, self.dtype)
