@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import store
 from .errors import ToolpathError
 from .machine import LENGTH_UNITS_M, Machine
 
@@ -95,6 +96,58 @@ def _first_content_line(handle):
     return None
 
 
+
+class _Rows:
+    """Values parsed row by row into compact typed arrays, moved every chunk of rows
+    (``store.LIMITS.chunk_rows``) into :class:`pmcam.store.Builder` s, so a long file goes
+    to disk as it is read."""
+
+    def __init__(self, names, typecodes=None):
+        typecodes = typecodes or {}
+        self.codes = {n: typecodes.get(n, "d") for n in names}
+        self.values = {n: array(c) for n, c in self.codes.items()}
+        self.built = {n: store.Builder((), _DTYPES[c]) for n, c in self.codes.items()}
+        self.count = 0
+
+    def row_done(self):
+        self.count += 1
+        if self.count % store.LIMITS.chunk_rows == 0:
+            self._flush()
+
+    def _flush(self):
+        for n, code in self.codes.items():
+            self.built[n].append(np.frombuffer(self.values[n], dtype=_DTYPES[code]))
+            self.values[n] = array(code)
+
+    def finish(self) -> dict:
+        self._flush()
+        return {n: b.finish() for n, b in self.built.items()}
+
+
+_DTYPES = {"d": np.float64, "b": np.int8, "q": np.int64}
+
+
+def _stacked(columns: dict, names, transform=None) -> np.ndarray:
+    """(n, len(names)) array of the named columns, ``transform`` applied a chunk at a time."""
+    n = len(columns[names[0]])
+    out = store.empty((n, len(names)))
+    for a, b in store.chunks(0, n):
+        block = np.column_stack([columns[c][a:b] for c in names])
+        out[a:b] = transform(block) if transform else block
+    return out
+
+
+def _converted(values: np.ndarray, transform, dtype=float) -> np.ndarray:
+    out = store.empty(values.shape, dtype)
+    for a, b in store.chunks(0, len(values)):
+        out[a:b] = transform(values[a:b])
+    return out
+
+
+def _unit_rows(v):
+    return v / np.linalg.norm(v, axis=1)[:, None]
+
+
 # --- CSV ------------------------------------------------------------------------------
 
 _ORIENT_AXIS = ("i", "j", "k")
@@ -148,9 +201,8 @@ def _read_csv(handle, source: str, scale: float) -> Toolpath:
                             "a torsion column goes with i, j, k input only (phi, theta, psi fix it)")
 
     numeric = ["x", "y", "z", *orient] + [n for n in ("feed", "torsion") if n in index]
-    columns = {n: array("d") for n in numeric}
-    rapid = array("b")
-    lines = array("q")
+    rows = _Rows([*numeric, "rapid", "lines"], {"rapid": "b", "lines": "q"})
+    columns = rows.values          # (the same dict as its arrays move to the store)
     motion_col = index.get("motion")
     ncols = len(names)
     feed_now = math.nan
@@ -193,27 +245,27 @@ def _read_csv(handle, source: str, scale: float) -> Toolpath:
             if word not in _MOTION:
                 raise ToolpathError(source, lineno, starts[motion_col] + 1,
                                     f"motion must be cut, rapid, G1 or G0, got {fields[motion_col].strip()!r}")
-            rapid.append(_MOTION[word])
+            columns["rapid"].append(_MOTION[word])
         else:
-            rapid.append(False)
-        lines.append(lineno)
+            columns["rapid"].append(False)
+        columns["lines"].append(lineno)
+        rows.row_done()
     del torsion_now
-    if not lines:
+    if not rows.count:
         raise ToolpathError(source, header_line, None, "empty toolpath: a header but no data rows")
-    n = len(lines)
-    positions = np.column_stack([np.frombuffer(columns[c], dtype=float) for c in "xyz"]) * scale
+    columns = rows.finish()
+    n = rows.count
+    positions = _stacked(columns, "xyz", lambda v: v * scale)
     axes = euler = torsion = None
     if orient is _ORIENT_AXIS:
-        axes = np.column_stack([np.frombuffer(columns[c], dtype=float) for c in _ORIENT_AXIS])
-        axes /= np.linalg.norm(axes, axis=1)[:, None]
+        axes = _stacked(columns, _ORIENT_AXIS, _unit_rows)
         if "torsion" in columns:
-            torsion = np.radians(np.frombuffer(columns["torsion"], dtype=float))
+            torsion = _converted(columns["torsion"], np.radians)
     else:
-        euler = np.radians(np.column_stack([np.frombuffer(columns[c], dtype=float) for c in _ORIENT_EULER]))
-    feed = (np.frombuffer(columns["feed"], dtype=float) * scale if "feed" in columns
-            else np.full(n, np.nan))
+        euler = _stacked(columns, _ORIENT_EULER, np.radians)
+    feed = _converted(columns["feed"], lambda v: v * scale) if "feed" in columns else store.full(n, np.nan)
     return Toolpath(source, positions, axes, euler, torsion, feed,
-                    np.frombuffer(rapid, dtype=np.int8).astype(bool), np.frombuffer(lines, dtype=np.int64).copy())
+                    _converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"])
 
 
 def _split(text: str):
@@ -237,8 +289,8 @@ _APT_UNITS = {"MM": "mm", "INCHES": "in", "INCH": "in", "CM": "cm", "FEET": None
 def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolpath:
     """APT CLDATA. ``UNITS/MM|INCHES|CM`` sets the coordinate unit unless ``units`` is given."""
     file_units = None
-    xs, ys, zs, ii, jj, kk = (array("d") for _ in range(6))
-    feed, rapid, lines = array("d"), array("b"), array("q")
+    rows = _Rows(["x", "y", "z", "i", "j", "k", "feed", "rapid", "lines"], {"rapid": "b", "lines": "q"})
+    parsed = rows.values           # (the same dict as its arrays move to the store)
     skipped: dict[str, list[int]] = {}
     axis = (0.0, 0.0, 1.0)
     feed_now = math.nan
@@ -290,12 +342,13 @@ def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolp
                 if norm < 1e-12:
                     raise ToolpathError(source, start_line, offset, "zero tool axis (i, j, k = 0, 0, 0)")
                 axis = (values[3] / norm, values[4] / norm, values[5] / norm)
-            xs.append(values[0]); ys.append(values[1]); zs.append(values[2])
-            ii.append(axis[0]); jj.append(axis[1]); kk.append(axis[2])
-            feed.append(feed_now)
-            rapid.append(rapid_next)
+            for name, value in zip("xyzijk", (*values[:3], *axis)):
+                parsed[name].append(value)
+            parsed["feed"].append(feed_now)
+            parsed["rapid"].append(rapid_next)
+            parsed["lines"].append(start_line)
+            rows.row_done()
             rapid_next = False
-            lines.append(start_line)
         elif word == "FEDRAT":
             number, unit = None, None
             for a in args:
@@ -325,7 +378,7 @@ def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolp
             skipped.setdefault(word or text.strip()[:20], []).append(start_line)
     if pending:
         raise ToolpathError(source, pending_line, None, "the file ends inside a continued statement")
-    if not lines:
+    if not rows.count:
         raise ToolpathError(source, None, None, "empty toolpath: no GOTO statements")
     warnings = tuple(
         f"{source}:{at[0]}: skipped APT word {w}" + (f" (and {len(at) - 1} more, lines {at[1]}..{at[-1]})"
@@ -337,11 +390,8 @@ def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolp
     used = units or file_units
     scale = unit_scale(used, machine)
     metres_to_machine = 1.0 / LENGTH_UNITS_M[machine.length_unit]
-    feeds = np.frombuffer(feed, dtype=float)
+    columns = rows.finish()
     # negative: a feed in the coordinate unit; positive: metres per minute (MMPM, IPM)
-    feeds = np.where(feeds < 0, -feeds * scale, feeds * metres_to_machine)
-    positions = np.column_stack([np.frombuffer(a, dtype=float) for a in (xs, ys, zs)]) * scale
-    axes = np.column_stack([np.frombuffer(a, dtype=float) for a in (ii, jj, kk)])
-    return Toolpath(source, positions, axes, None, None, feeds,
-                    np.frombuffer(rapid, dtype=np.int8).astype(bool),
-                    np.frombuffer(lines, dtype=np.int64).copy(), warnings)
+    feeds = _converted(columns["feed"], lambda f: np.where(f < 0, -f * scale, f * metres_to_machine))
+    return Toolpath(source, _stacked(columns, "xyz", lambda v: v * scale), _stacked(columns, "ijk"), None,
+                    None, feeds, _converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"], warnings)
