@@ -45,7 +45,7 @@ def main():
         t0 = time.perf_counter()
         res = resolve(machine, tp)
         t1 = time.perf_counter()
-        report = check_report(machine, tp, Resolver(machine, tp, ResolutionSettings()), res)
+        report = check_report(machine, tp, res.resolver, res)
         t2 = time.perf_counter()
         print(f"{name} resampled to {n} poses: resolve (with baselines) {t1 - t0:.2f} s, "
               f"check report {t2 - t1:.2f} s, total {t2 - t0:.2f} s; "

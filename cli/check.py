@@ -24,7 +24,7 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
     is infeasible.
     """
     from pmcam.plan import PlanOptions, load_inputs
-    from pmcam.redundancy import Resolver, resolve
+    from pmcam.redundancy import resolve
     from pmcam.report import check_report, format_ranges, row_ranges, write_json
 
     options = PlanOptions(machine=machine, work_offset=work_offset, units=units, objective=objective,
@@ -34,7 +34,7 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
         click.echo(f"pmcam: warning: {warning}", err=True)
     settings = options.resolution_settings()
     resolution = resolve(m, path, settings, compare=False)
-    report = check_report(m, path, Resolver(m, path, settings), resolution, all_rows=all_rows)
+    report = check_report(m, path, resolution.resolver, resolution, all_rows=all_rows)
     if json_path:
         write_json(json_path, report)
     bad = report["poses"] - report["feasible"]

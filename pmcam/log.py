@@ -20,7 +20,9 @@ from __future__ import annotations
 import heapq
 import json
 import math
+import struct
 import time
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -123,7 +125,7 @@ def sample_poses(machine: Machine, samples, resolution, times_index) -> tuple[np
 
 
 def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, command: str,
-                   settings: dict, toolpath_bytes: bytes, warnings: list[str],
+                   settings: dict, toolpath_file, warnings: list[str],
                    log: LogSettings | None = None) -> dict:
     """Write the MCAP log of a plan to ``path`` (atomically). Returns message counts."""
     from mcap.writer import CompressionType, IndexType, Writer
@@ -172,7 +174,6 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
             yield stamp, "/tcp", {"timestamp": _stamp(stamp), "frame_id": "base", "pose": {
                 "position": _vec(tool_in_base[j, :3, 3], scale), "orientation": _quat(tool_in_base[j, :3, :3])}}
 
-    feed = np.where(np.isnan(toolpath.feed), machine.feed_default, toolpath.feed)
     tcp_speed = np.zeros(len(logged))
     if len(logged) > 1:
         d = np.linalg.norm(np.diff(tool_in_base[:, :3, 3], axis=0), axis=1) / np.maximum(np.diff(samples.t[logged]), 1e-12)
@@ -190,7 +191,7 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
                 "sigma_min_ja": _finite(dex.sigma_min_ja[j, 0]),
                 "alpha_deg": _finite(math.degrees(wrap_angle(alphas[j]))),
                 "torsion_deg": _finite(math.degrees(wrap_angle(poses[j, 3] + poses[j, 5]))),
-                "feed": _finite(feed[r]) if cutting else 0.0, "tcp_speed": _finite(tcp_speed[j]),
+                "feed": _finite(_feed(toolpath, machine, r)) if cutting else 0.0, "tcp_speed": _finite(tcp_speed[j]),
                 "cutting": cutting}
 
     g = machine.geometry
@@ -249,12 +250,59 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
                                data=json.dumps(message, allow_nan=False, separators=(",", ":")).encode())
             counts[topic] += 1
         writer.add_metadata("pmcam", metadata)
-        writer.add_attachment(create_time=base, log_time=base, name=Path(toolpath.source).name,
-                              media_type="text/plain", data=toolpath_bytes)
+        attach_file(writer, base, Path(toolpath.source).name, "text/plain", toolpath_file)
         writer.add_attachment(create_time=base, log_time=base, name=f"{machine.name}.toml",
                               media_type="application/toml", data=machine.to_toml().encode())
         writer.finish()
     return counts
+
+
+def _feed(toolpath, machine, row):
+    feed = float(toolpath.feed[row])
+    return machine.feed_default if math.isnan(feed) else feed
+
+
+def attach_file(writer, stamp: int, name: str, media_type: str, path, block: int = 1 << 20):
+    """Attach a file to an MCAP being written, copied a block at a time: the toolpath of
+    a million-pose job runs to a hundred MB, and ``Writer.add_attachment`` holds two or
+    three copies of its data in memory. The record is the one ``add_attachment`` writes
+    (opcode, length, log and create time, name, media type, data, CRC-32 of the fields),
+    entered in the writer's attachment index and statistics. A writer without those
+    internals (another mcap release) gets the file through ``add_attachment``."""
+    from mcap.opcode import Opcode
+    from mcap.records import AttachmentIndex
+
+    path = Path(path)
+    parts = [getattr(writer, "_Writer__" + k, None) for k in ("stream", "attachment_indexes", "statistics")]
+    if any(p is None for p in parts) or getattr(writer, "_Writer__enable_data_crcs", True):
+        writer.add_attachment(create_time=stamp, log_time=stamp, name=name, media_type=media_type,
+                              data=path.read_bytes())
+        return
+    stream, indexes, statistics = parts
+    writer._Writer__flush()
+    size = path.stat().st_size
+    fields = (struct.pack("<QQ", stamp, stamp) + _prefixed(name) + _prefixed(media_type)
+              + struct.pack("<Q", size))
+    offset = stream.tell()
+    stream.write(struct.pack("<BQ", Opcode.ATTACHMENT, len(fields) + size + 4) + fields)
+    crc = zlib.crc32(fields)
+    with open(path, "rb") as f:
+        copied = 0
+        while chunk := f.read(block):
+            stream.write(chunk)
+            crc = zlib.crc32(chunk, crc)
+            copied += len(chunk)
+    if copied != size:
+        raise OSError(f"{path} changed while it was attached to the log")
+    stream.write(struct.pack("<I", crc))
+    statistics.attachment_count += 1
+    indexes.append(AttachmentIndex(offset=offset, length=stream.tell() - offset, create_time=stamp,
+                                   log_time=stamp, data_size=size, name=name, media_type=media_type))
+
+
+def _prefixed(text: str) -> bytes:
+    data = text.encode()
+    return struct.pack("<I", len(data)) + data
 
 
 def preview_rows(toolpath, most: int) -> np.ndarray:

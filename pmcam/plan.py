@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from . import store
 from .errors import RefusedError
 from .machine import load_machine
 from .redundancy import ResolutionSettings, resolve
@@ -68,7 +69,11 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
     refused on its merits comes back with status "refused" (and its report).
     ``progress(stage)`` is called as each of :data:`STAGES` begins."""
-    progress = progress or (lambda stage: None)
+    report_stage = progress or (lambda stage: None)
+
+    def progress(stage):
+        store.release()          # the pages of one stage's long arrays leave the resident set
+        report_stage(stage)
     progress("read")
     machine, toolpath = load_inputs(toolpath_path, options)
     progress("resolve")
@@ -105,7 +110,7 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
                             settings={k: v for k, v in asdict(options).items()
                                       if k not in ("log", "json", "map", "setpoints", "plot", "command")},
-                            toolpath_bytes=Path(toolpath_path).read_bytes(), warnings=outcome.warnings,
+                            toolpath_file=toolpath_path, warnings=outcome.warnings,
                             log=LogSettings(log_rate=options.log_rate))
     report["log"] = {"path": str(log_path), "messages": counts}
     if options.plot:

@@ -59,6 +59,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
+from . import store
 from .constraints import (alpha_free_values, evaluate_constraints, normalised_free,
                           worst_free_margin)
 from .dexterity import DEXTERITY_MEASURES
@@ -115,26 +116,38 @@ class PathPoses:
         self.machine = machine
         self.five_axis = toolpath.five_axis
         self.positions = toolpath.positions
+        n = len(toolpath)
+        self.rotations = store.empty((n, 3, 3))
+        for a, b in store.chunks(0, n):
+            if self.five_axis:
+                self.rotations[a:b] = untwisted_frames(toolpath.axes[a:b])
+            else:
+                e = toolpath.euler[a:b]
+                self.rotations[a:b] = zyz_to_matrix(e[:, 0], e[:, 1], e[:, 2])
+        self.pinned = None
         if self.five_axis:
-            self.rotations = untwisted_frames(toolpath.axes)
-            self.pinned = (toolpath.torsion if toolpath.torsion is not None
-                           else np.full(len(toolpath), np.nan))
-        else:
-            e = toolpath.euler
-            self.rotations = zyz_to_matrix(e[:, 0], e[:, 1], e[:, 2])
-            self.pinned = None
+            self.pinned = (toolpath.torsion if toolpath.torsion is not None else store.full(n, np.nan))
 
     def arc_length(self) -> np.ndarray:
         """(n,) cumulative path parameter s along the samples (it does not restart at rapids)."""
-        dp = np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
-        rel = np.einsum("nji,njk->nik", self.rotations[:-1], self.rotations[1:])
+        n = len(self.positions)
+        s = store.empty(n)
+        s[0] = 0.0
+        for a, b in store.chunks(0, n - 1):
+            # the steps from rows a..b-1 to a+1..b, summed on from s[a] in order
+            ds = self._steps(self.positions[a:b + 1], self.rotations[a:b + 1])
+            s[a + 1:b + 1] = np.cumsum(np.concatenate([[s[a]], ds]))[1:]
+        return s
+
+    def _steps(self, positions, rotations):
+        dp = np.linalg.norm(np.diff(positions, axis=0), axis=1)
         if self.five_axis:     # the turn of the tool axis: torsion is the planner's, not the path's
-            za, zb = self.rotations[:-1, :, 2], self.rotations[1:, :, 2]
+            za, zb = rotations[:-1, :, 2], rotations[1:, :, 2]
             turn = np.arctan2(np.linalg.norm(np.cross(za, zb), axis=1), np.einsum("ni,ni->n", za, zb))
         else:
+            rel = np.einsum("nji,njk->nik", rotations[:-1], rotations[1:])
             turn = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
-        ds = np.hypot(dp, self.machine.geometry.r * turn)
-        return np.concatenate([[0.0], np.cumsum(ds)])
+        return np.hypot(dp, self.machine.geometry.r * turn)
 
     def interpolate(self, s_samples: np.ndarray, s_query: np.ndarray, lo: int, hi: int):
         """Tool positions (k, 3) and rotations (k, 3, 3) at path parameters ``s_query``
@@ -628,6 +641,7 @@ class Resolution:
     infeasible: list                   # RowReport for rows no choice (or no smooth choice) fixes
     singular_crossings: list           # (first row, last row) where dexterity is 0 for every choice
     comparison: dict = field(default_factory=dict)
+    resolver: "Resolver | None" = field(default=None, repr=False)   # its path poses, for later stages
 
     @property
     def feasible(self) -> np.ndarray:
@@ -635,7 +649,7 @@ class Resolution:
 
     @property
     def ok(self) -> bool:
-        return bool(self.feasible.all())
+        return all(bool((self.worst[a:b] >= 0).all()) for a, b in store.chunks(0, len(self.worst)))
 
 
 def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
@@ -646,8 +660,7 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     settings = settings or ResolutionSettings()
     res = Resolver(machine, toolpath, settings)
     n = len(toolpath)
-    alpha = np.zeros(n)
-    tau = np.zeros(n)
+    alpha, tau = store.empty(n), store.empty(n)
     segments = []
     # torsion side of the previous segment (five-axis input); a plan starts at rest
     sign = float(np.sign(wrap_angle(machine.rest_pose[3] + machine.rest_pose[5])))
@@ -658,16 +671,16 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
             candidates = []
             for seg in _solve_segment(res, lo, hi, extra, alpha_ends, sign):
                 a_s, t_s = _to_samples(res, seg)
-                worst = _evaluate_samples(res, lo, hi, a_s, t_s)[1]
+                bad = _failing_samples(res, lo, hi, a_s, t_s)
                 bad_mid = _failing_midpoints(res, seg)
-                candidates.append((int((worst < 0).sum()) + bad_mid.size, seg, a_s, t_s, worst, bad_mid))
+                candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
                 if candidates[-1][0] == 0:
                     break
             # Repairs bisect the knot intervals that fail (those of the DP's own choice), at
             # the interval midpoints (which do not depend on how the path is sampled) or
             # around a failing sample.
-            failures, seg, a_s, t_s, worst, bad_mid = candidates[-1]
-            around = np.searchsorted(seg.s, res.s[lo:hi][worst < 0], side="right") - 1
+            failures, seg, a_s, t_s, bad, bad_mid = candidates[-1]
+            around = np.searchsorted(seg.s, res.s[lo + bad], side="right") - 1
             around = around[(around >= 0) & (around < len(seg.s) - 1)]
             split = np.union1d(bad_mid, around)
             hopeless = not seg.summary.feasible.all()
@@ -675,30 +688,34 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
                 break
             extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
         # the candidate that fails least, the smoothed one on a tie
-        failures, seg, a_s, t_s, worst, bad_mid = min(candidates, key=lambda c: c[0])
-        alpha[lo:hi], tau[lo:hi] = a_s, t_s
+        failures, seg, a_s, t_s, bad, bad_mid = min(candidates, key=lambda c: c[0])
+        for a, b in store.chunks(lo, hi):
+            alpha[a:b], tau[a:b] = a_s[a - lo:b - lo], t_s[a - lo:b - lo]
         segments.append(seg)
         if toolpath.five_axis:
             sign = float(np.sign(wrap_angle(t_s[-1])))
-    # Every sample at its chosen state, in chunks (the transient arrays stay small).
-    poses = _sample_poses(res, 0, n, tau)
-    actuators = np.empty((n, 7))
-    per_sample = {k: np.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
-    for a in range(0, n, SAMPLE_CHUNK):
-        b = min(a + SAMPLE_CHUNK, n)
+        del candidates, a_s, t_s
+        store.release()
+    # Every sample at its chosen state, a chunk at a time.
+    poses, actuators = store.empty((n, 6)), store.empty((n, 7))
+    per_sample = {k: store.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
+    failing = []
+    for a, b in store.chunks(0, n):
+        poses[a:b] = _sample_poses(res, a, b, tau[a:b])
         result = evaluate_constraints(machine, poses[a:b], alpha[a:b, None])
         d = result.dexterity
         per_sample["kappa_v"][a:b], per_sample["kappa_w"][a:b] = d.kappa_v[:, 0], d.kappa_w[:, 0]
         per_sample["sigma_min_ja"][a:b] = d.sigma_min_ja[:, 0]
         per_sample["dex"][a:b] = d.measure(settings.objective)[:, 0]
         per_sample["worst"][a:b] = result.worst[:, 0]
+        failing.append(a + np.flatnonzero(result.worst[:, 0] < 0))
         actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
-    failing = np.flatnonzero(per_sample["worst"] < 0)
+    failing = np.concatenate(failing) if failing else np.zeros(0, dtype=int)
     infeasible = search_rows(res, failing) if failing.size else []
     resolution = Resolution(
         settings, res.alphas, res.s, alpha, tau, poses, actuators,
         per_sample["kappa_v"], per_sample["kappa_w"], per_sample["sigma_min_ja"], per_sample["dex"],
-        per_sample["worst"], segments, infeasible, _singular_crossings(res, segments))
+        per_sample["worst"], segments, infeasible, _singular_crossings(res, segments), resolver=res)
     if compare:
         resolution.comparison = compare_baselines(res, segments)
     return resolution
@@ -1048,32 +1065,31 @@ def knot_curves(seg: SegmentKnots, s):
 
 
 def _to_samples(res: Resolver, seg: SegmentKnots):
-    s = res.s[seg.lo:seg.hi]
-    a_s, t_s = knot_curves(seg, s)
-    if res.path.pinned is not None:
-        pins = res.path.pinned[seg.lo:seg.hi]
-        t_s = np.where(np.isnan(pins), t_s, pins)
+    """alpha and tau (each (hi - lo,)) at the segment's samples, from its knots."""
+    pinned = res.path.pinned
+    a_s, t_s = store.empty(seg.hi - seg.lo), store.empty(seg.hi - seg.lo)
+    for a, b in store.chunks(seg.lo, seg.hi):
+        alpha, tau = knot_curves(seg, res.s[a:b])
+        if pinned is not None:
+            tau = np.where(np.isnan(pinned[a:b]), tau, pinned[a:b])
+        a_s[a - seg.lo:b - seg.lo], t_s[a - seg.lo:b - seg.lo] = alpha, tau
     return a_s, t_s
 
 
-SAMPLE_CHUNK = 8192     # samples evaluated at once (the transients run to a few KB a sample)
+def _sample_poses(res: Resolver, a, b, tau):
+    """Platform poses (b - a, 6) of samples a..b-1 at torsions tau ((b - a,) rad)."""
+    return res.path.platform_poses(res.path.positions[a:b], res.path.rotations[a:b],
+                                   tau if res.path.five_axis else None)
 
 
-def _sample_poses(res: Resolver, lo, hi, tau):
-    """Platform poses (hi - lo, 6) of samples lo..hi-1 at torsions tau, a chunk at a time."""
-    out = np.empty((hi - lo, 6))
-    for a in range(lo, hi, SAMPLE_CHUNK):
-        b = min(a + SAMPLE_CHUNK, hi)
-        out[a - lo:b - lo] = res.path.platform_poses(res.path.positions[a:b], res.path.rotations[a:b],
-                                                     tau[a - lo:b - lo] if res.path.five_axis else None)
-    return out
-
-
-def _evaluate_samples(res: Resolver, lo, hi, alpha, tau):
-    poses = _sample_poses(res, lo, hi, tau)
-    dex, worst = evaluate_states(res.machine, poses, alpha[:, None], res.settings.objective,
-                                 chunk=SAMPLE_CHUNK // 72)
-    return dex[:, 0], worst[:, 0]
+def _failing_samples(res: Resolver, lo, hi, alpha, tau) -> np.ndarray:
+    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,))."""
+    out = []
+    for a, b in store.chunks(lo, hi):
+        poses = _sample_poses(res, a, b, tau[a - lo:b - lo])
+        worst = evaluate_states(res.machine, poses, alpha[a - lo:b - lo, None], res.settings.objective)[1]
+        out.append(a - lo + np.flatnonzero(worst[:, 0] < 0))
+    return np.concatenate(out) if out else np.zeros(0, dtype=int)
 
 
 def search_rows(res: Resolver, rows) -> list[RowReport]:
@@ -1115,12 +1131,13 @@ def _singular_crossings(res: Resolver, segments) -> list[tuple[int, int]]:
     for seg in segments:
         singular = seg.summary.best_dex < SINGULAR_DEXTERITY     # (inf where nothing was evaluated)
         for a, b in _runs(singular):
-            s = res.s[seg.lo:seg.hi]
-            inside = np.flatnonzero((s >= seg.s[a] - 1e-12) & (s <= seg.s[b - 1] + 1e-12))
-            if inside.size == 0:      # between two samples: name the pair around it
+            s = res.s[seg.lo:seg.hi]           # (non-decreasing: the samples inside are a run)
+            first = int(np.searchsorted(s, seg.s[a] - 1e-12, side="left"))
+            last = int(np.searchsorted(s, seg.s[b - 1] + 1e-12, side="right")) - 1
+            if last < first:          # between two samples: name the pair around it
                 j = int(np.clip(np.searchsorted(s, seg.s[a]), 1, len(s) - 1))
-                inside = np.array([j - 1, j])
-            out.append((seg.lo + int(inside[0]), seg.lo + int(inside[-1])))
+                first, last = j - 1, j
+            out.append((seg.lo + first, seg.lo + last))
     return out
 
 

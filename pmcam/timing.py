@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import store
 from .constraints import evaluate_constraints
 from .errors import RefusedError
 from .frames import interpolate_pose, poses_to_transforms, transforms_to_poses
@@ -74,16 +75,21 @@ class Samples:
 
     @staticmethod
     def concatenate(parts: list["Samples"]) -> "Samples":
-        out, offset = [], 0.0
-        for part in parts:
-            if len(part.t) == 0:
-                continue
-            start = 1 if out else 0      # the join sample appears once
-            out.append(Samples(part.t[start:] + offset, part.position[start:], part.velocity[start:],
-                               part.acceleration[start:], part.row[start:]))
+        """The parts one after the other (the join sample once), in :mod:`pmcam.store` arrays."""
+        parts = [p for p in parts if len(p.t)]
+        total = sum(len(p.t) for p in parts) - max(len(parts) - 1, 0)
+        out = Samples(store.empty(total), store.empty((total, 7)), store.empty((total, 7)),
+                      store.empty((total, 7)), store.empty(total))
+        at, offset = 0, 0.0
+        for i, part in enumerate(parts):
+            start = 1 if i else 0
+            k = len(part.t) - start
+            out.t[at:at + k] = part.t[start:] + offset
+            for name in ("position", "velocity", "acceleration", "row"):
+                getattr(out, name)[at:at + k] = getattr(part, name)[start:]
+            at += k
             offset += part.t[-1]
-        return Samples(*(np.concatenate([getattr(p, k) for p in out]) for k in
-                         ("t", "position", "velocity", "acceleration", "row")))
+        return out
 
 
 @dataclass
@@ -728,7 +734,7 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
     parts: list[Samples] = []
     moves: list[MoveReport] = []
     warnings: list[str] = []
-    resolver = Resolver(machine, toolpath, resolution.settings)
+    resolver = resolution.resolver or Resolver(machine, toolpath, resolution.settings)
     cut_time = cut_opt = 0.0
     at_feed_time = 0.0
     reductions = []
@@ -756,6 +762,7 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
                  target_q, resolution.poses[lo], resolution.alpha[lo], lo)
         if hi - lo >= 2:
             timed, dev, added = _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings)
+            store.release()
             max_dev = max(max_dev, dev)
             densified += added
             parts.append(timed.samples)
@@ -866,14 +873,12 @@ def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
     marks = np.arange(s_all[0], s_all[-1], spacing)
     keep = np.unique(np.concatenate([np.searchsorted(s_all, marks), [len(s_all) - 1]]))
     keep = keep[np.concatenate([[True], np.diff(s_all[keep]) > 1e-12 * max(s_all[-1] - s_all[0], 1e-300)])]
-    s, q = s_all[keep], resolution.actuators[lo:hi][keep]
-    tcp = toolpath.positions[lo:hi][keep]
-    rows = np.arange(lo, hi)[keep].astype(float)
-    alpha, tau = resolution.alpha[lo:hi][keep], resolution.tau[lo:hi][keep]
-    poses = resolution.poses[lo:hi][keep]
-    feed_all = _feed_per_second(toolpath, lo, hi, settings, machine)
-    # the slowest feed commanded since the previous kept sample applies to the interval
-    feed = np.minimum.reduceat(feed_all, np.concatenate([[0], keep[:-1] + 1]))
+    s, q = s_all[keep], resolution.actuators[lo + keep]
+    tcp = toolpath.positions[lo + keep]
+    rows = (lo + keep).astype(float)
+    alpha, tau = resolution.alpha[lo + keep], resolution.tau[lo + keep]
+    poses = resolution.poses[lo + keep]
+    feed = _slowest_feed(toolpath, lo, hi, keep, settings, machine)
     added = 0
     dev = 0.0
     for _ in range(8):
@@ -896,12 +901,37 @@ def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
         poses = np.concatenate([poses, mid_poses])[order]
         alpha = np.concatenate([alpha, mid_alpha])[order]
         tau = np.concatenate([tau, mid_tau])[order]
-        rows = np.concatenate([rows, np.interp(mid_s, resolution.s[lo:hi], np.arange(lo, hi))])[order]
+        rows = np.concatenate([rows, lo + _fractional_rows(s_all, mid_s)])[order]
         feed = np.concatenate([feed, feed[bad + 1]])[order]
         added += len(bad)
     sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
     timed = time_path(machine, s, q, sigma, feed, rows, settings)
     return timed, dev, added
+
+
+def _slowest_feed(toolpath, lo, hi, keep, settings, machine):
+    """(len(keep),) feed (length units per second) of each interval between kept samples
+    (rows lo + keep): the slowest commanded since the previous kept sample. A chunk of
+    rows at a time."""
+    starts = np.concatenate([[0], keep[:-1] + 1])       # intervals tile 0..keep[-1] = hi - lo - 1
+    out = np.full(len(keep), np.inf)
+    for a, b in store.chunks(lo, hi):
+        first = np.searchsorted(keep, a - lo)            # intervals ending at or after row a
+        last = np.searchsorted(starts, b - lo)           # intervals starting before row b
+        clipped = np.maximum(starts[first:last], a - lo) - (a - lo)
+        feed = _feed_per_second(toolpath, a, b, settings, machine)
+        out[first:last] = np.minimum(out[first:last], np.minimum.reduceat(feed, clipped))
+    return out
+
+
+def _fractional_rows(s, query):
+    """Fractional sample index of path parameters ``query`` along samples s (as np.interp
+    of the indices, without making them)."""
+    j = np.clip(np.searchsorted(s, query, side="right") - 1, 0, max(len(s) - 2, 0))
+    if len(s) < 2:
+        return np.zeros(len(query))
+    span = s[j + 1] - s[j]
+    return j + np.clip(np.where(span > 0, (query - s[j]) / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
 
 
 def _tcp_deviation(machine, s, q, programmed_mid, poses):
