@@ -183,3 +183,23 @@ def test_the_raster_stops_at_its_corners_and_loses_little_more(plans):
     act = machine.actuators
     per_corner = float(np.max(act.acceleration_max / act.jerk_max))
     assert timing.cutting_optimum <= timing.cutting_time <= timing.cutting_optimum + 1.2 * len(found) * per_corner
+
+
+@pytest.mark.parametrize("chunk", [1, 5, 64, 8192])
+def test_slowest_feed_between_kept_samples_in_chunks_is_the_reduction_of_all_rows(seed, chunk):
+    """The feed of each interval between the spline's samples is the slowest commanded
+    since the previous one, however the rows are walked."""
+    from types import SimpleNamespace
+
+    from pmcam import store
+    from pmcam.timing import TimingSettings, _slowest_feed
+    rng = np.random.default_rng(3)
+    feed = rng.uniform(10, 100, 300)
+    feed[rng.random(300) < 0.2] = np.nan                   # rows without a feed: the default
+    lo, hi = 17, 260
+    keep = np.unique(np.concatenate([rng.choice(hi - lo, 40, replace=False), [0, hi - lo - 1]]))
+    expected = np.minimum.reduceat(np.where(np.isnan(feed[lo:hi]), seed.feed_default, feed[lo:hi]) / 60,
+                                   np.concatenate([[0], keep[:-1] + 1]))
+    with store.limits(chunk_rows=chunk):
+        got = _slowest_feed(SimpleNamespace(feed=feed), lo, hi, keep, TimingSettings(), seed)
+    np.testing.assert_array_equal(got, expected)
