@@ -258,14 +258,17 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
     samples = Samples(t, position, velocity, acceleration, np.interp(s_t, s0, rows))
     duration = float(t[-1])
     # what the executed trajectory does: TCP speed against the commanded feed
-    speed = path(s_t, 1)[:, 7] * sd_t
-    k = np.clip(np.searchsorted(s0, s_t, side="left"), 1, len(s0) - 1)
-    at_feed = (feed_limit[k] < 1e11) & (speed >= 0.99 * feed_limit[k])
     grid_rows = np.asarray(rows, dtype=float)
-    slow = np.unique(np.floor(np.interp(s_t[~at_feed & (feed_limit[k] < 1e11)], s0, grid_rows)
-                              + 1e-9).astype(int))
+    at_feed, slow = 0, []
+    for a, b in store.chunks(0, len(s_t)):
+        speed = path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
+        k = np.clip(np.searchsorted(s0, s_t[a:b], side="left"), 1, len(s0) - 1)
+        fed = feed_limit[k] < 1e11
+        fast = fed & (speed >= 0.99 * feed_limit[k])
+        at_feed += int(fast.sum())
+        slow.append(np.floor(np.interp(s_t[a:b][~fast & fed], s0, grid_rows) + 1e-9).astype(int))
     return _Timed(samples, optimum, duration, s0, sd, grid_rows, binding,
-                  float(np.mean(at_feed)) if len(at_feed) else 1.0, slow)
+                  at_feed / len(s_t) if len(s_t) else 1.0, np.unique(np.concatenate(slow or [np.zeros(0, int)])))
 
 
 def _actuator_samples(machine, path, s, sd, sdd, rate):
@@ -274,18 +277,23 @@ def _actuator_samples(machine, path, s, sd, sdd, rate):
     jerk limits (N, 3); the jerk is the finite difference of the accelerations, as a
     controller would see it."""
     act = machine.actuators
-    d1, d2 = path(s, 1)[:, :7], path(s, 2)[:, :7]
-    position = path(s, 0)[:, :7]
-    velocity = d1 * sd[:, None]
-    acceleration = d1 * sdd[:, None] + d2 * sd[:, None] ** 2
-    velocity[0] = velocity[-1] = 0.0
-    acceleration[0] = acceleration[-1] = 0.0
-    ratios = np.zeros((len(s), 3))
-    ratios[:, 0] = np.max(np.abs(velocity) / act.velocity_max, axis=1)
-    ratios[:, 1] = np.max(np.abs(acceleration) / act.acceleration_max, axis=1)
-    if len(s) > 1:
-        jerk = np.abs(np.diff(acceleration, axis=0)) * rate / act.jerk_max
-        ratios[1:, 2] = jerk.max(axis=1)
+    n = len(s)
+    position, velocity, acceleration = (store.empty((n, 7)) for _ in range(3))
+    ratios = np.zeros((n, 3))
+    for a, b in store.chunks(0, n):
+        d1, d2 = path(s[a:b], 1)[:, :7], path(s[a:b], 2)[:, :7]
+        position[a:b] = path(s[a:b], 0)[:, :7]
+        v = d1 * sd[a:b, None]
+        acc = d1 * sdd[a:b, None] + d2 * sd[a:b, None] ** 2
+        for end in {0, n - 1} & {a, b - 1}:          # at rest at both ends
+            v[end - a] = acc[end - a] = 0.0
+        ratios[a:b, 0] = np.max(np.abs(v) / act.velocity_max, axis=1)
+        ratios[a:b, 1] = np.max(np.abs(acc) / act.acceleration_max, axis=1)
+        if b - a > 1:
+            ratios[a + 1:b, 2] = (np.abs(np.diff(acc, axis=0)) * rate / act.jerk_max).max(axis=1)
+        if a > 0:                                    # the jerk into the chunk
+            ratios[a, 2] = (np.abs(acc[0] - acceleration[a - 1]) * rate / act.jerk_max).max()
+        velocity[a:b], acceleration[a:b] = v, acc
     return position, velocity, acceleration, ratios
 
 
@@ -585,17 +593,19 @@ def _profile_samples(s0, x, d, rate):
     s[first], sd[first], sdd[first] = s0[0] + j_a * tau ** 3 / 6, j_a * tau ** 2 / 2, j_a * tau
     tau = total - tu[last]
     s[last], sd[last], sdd[last] = s0[-1] - j_b * tau ** 3 / 6, j_b * tau ** 2 / 2, -j_b * tau
-    if mid.any() and len(s_f) > 1:
+    inside = np.flatnonzero(mid) if len(s_f) > 1 else np.zeros(0, dtype=int)
+    for a, b in store.chunks(0, len(inside)):
         # invert t(s) by Newton's method within each fine interval: s_dot = sqrt(x(s))
-        tm = tu[mid]
+        at = inside[a:b]
+        tm = tu[at]
         j = np.clip(np.searchsorted(t_f, tm, side="right") - 1, 0, len(s_f) - 2)
         sm = s_f[j] + (tm - t_f[j]) * np.sqrt(quadratic(s_f[j])[0])
         for _ in range(6):
             sm = np.clip(sm, s_f[j], s_f[j + 1])
             sm = sm + (tm - t_f[j] - elapsed(s_f[j], sm)) * np.sqrt(quadratic(sm)[0])
-        s[mid] = np.clip(sm, s_f[j], s_f[j + 1])
-        xq, dq = quadratic(s[mid])
-        sd[mid], sdd[mid] = np.sqrt(xq), dq / 2
+        s[at] = np.clip(sm, s_f[j], s_f[j + 1])
+        xq, dq = quadratic(s[at])
+        sd[at], sdd[at] = np.sqrt(xq), dq / 2
     s[-1] = s0[-1]
     return t, s, sd / c, sdd / c ** 2
 
