@@ -725,7 +725,7 @@ def _interp_pinned(res: Resolver, lo, hi, s_knots):
     if res.path.pinned is None:
         return None
     pins = res.path.pinned[lo:hi]
-    if np.isnan(pins).all():
+    if all(np.isnan(pins[a:b]).all() for a, b in store.chunks(0, hi - lo)):
         return np.full(len(s_knots), np.nan)
     s = res.s[lo:hi]
     idx = np.clip(np.searchsorted(s, s_knots, side="right") - 1, 0, max(len(s) - 2, 0))

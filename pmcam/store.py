@@ -65,7 +65,11 @@ def _mapped(handle, nbytes: int) -> mmap.mmap:
         handle.flush()
         if os.fstat(handle.fileno()).st_size < nbytes:
             handle.truncate(nbytes)
-        return mmap.mmap(handle.fileno(), max(nbytes, 1))
+        mm = mmap.mmap(handle.fileno(), max(nbytes, 1))
+    # Random access (a knot's pose, a kept sample) then maps the one page it reads, not
+    # the 64 KB the kernel would fault in around it; the pages are in the page cache anyway.
+    mm.madvise(mmap.MADV_RANDOM)
+    return mm
 
 
 def _view(mm: mmap.mmap, shape, dtype) -> np.ndarray:
