@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from pmcam.machine import load_machine
-from pmcam.redundancy import Resolver, ResolutionSettings, resolve
+from pmcam.redundancy import resolve
 from pmcam.report import check_report
 from pmcam.toolpath import read_toolpath
 
