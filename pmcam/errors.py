@@ -55,6 +55,17 @@ class LogFileError(InputError):
         super().__init__(f"{self.source}: {problem}")
 
 
+class StorageError(InputError):
+    """No room for the temporary files of long arrays (a usage problem: point
+    ``PMCAM_TMPDIR`` at a directory with space)."""
+
+    def __init__(self, directory: str, nbytes: int, reason: str):
+        self.directory = directory
+        size = f" {nbytes / 2 ** 20:.0f} MiB of" if nbytes >= 2 ** 20 else ""
+        super().__init__(f"{directory}: cannot write{size} temporary row data ({reason}); "
+                         "set PMCAM_TMPDIR to a writable directory with room")
+
+
 class RefusedError(PmcamError):
     """A plan refused on its merits: a pose outside the workspace, a limit that cannot be met."""
 

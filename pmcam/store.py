@@ -4,12 +4,13 @@ while short, on disk when long, and the chunks in which code walks them.
 No frames or units: this is storage. Shapes are any ``(n, ...)``; n is the row count.
 
 An array of more than ``LIMITS.memory_rows`` rows lives in a memory-mapped temporary
-file (in ``$PMCAM_TMPDIR``, else the system's temporary directory), unlinked as soon as
-it is mapped, so nothing is left behind even if the process is killed. Its pages are
-page cache: the kernel writes them back and reclaims them, and :func:`release` drops them
-from the process's resident set, which every walk through :func:`chunks` does after each
-chunk. So the resident memory of a plan stays bounded however many rows it has; the
-disk holds a few hundred bytes a row.
+file (in ``$PMCAM_TMPDIR``, else the system's temporary directory) that has no name from
+the start, so nothing is left behind even if the process is killed; its space is
+allocated up front, so a full disk is a :class:`pmcam.errors.StorageError` (exit 2).
+Its pages are page cache: the kernel writes them back and reclaims them, and
+:func:`release` drops them from the process's resident set, which every walk through
+:func:`chunks` does after each chunk. So the resident memory of a plan stays bounded
+however many rows it has; the disk holds about 0.5 KB a row.
 
 Code walks long arrays ``LIMITS.chunk_rows`` rows at a time (:func:`chunks`). Per-row
 arithmetic does not depend on where an array lives or on the chunk size (running sums
@@ -27,6 +28,8 @@ import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+from .errors import StorageError
 
 
 @dataclass(frozen=True)
@@ -55,16 +58,32 @@ def _directory() -> str:
     return os.environ.get("PMCAM_TMPDIR") or tempfile.gettempdir()
 
 
+@contextlib.contextmanager
+def _room(nbytes: int):
+    """OSError (a full or unwritable directory) as a :class:`StorageError`."""
+    try:
+        yield
+    except OSError as exc:
+        raise StorageError(_directory(), nbytes, exc.strerror or str(exc)) from None
+
+
 def _temporary():
-    return tempfile.TemporaryFile(prefix="pmcam-", suffix=".rows", dir=_directory())
+    with _room(0):
+        return tempfile.TemporaryFile(prefix="pmcam-", suffix=".rows", dir=_directory())
 
 
 def _mapped(handle, nbytes: int) -> mmap.mmap:
-    """A shared mapping of the first ``nbytes`` of an open (unlinked) temporary file."""
-    with handle:
+    """A shared mapping of the first ``nbytes`` of an open (unlinked) temporary file. The
+    space is allocated first: a mapped page that the disk cannot hold would kill the
+    process (SIGBUS) instead of raising."""
+    with handle, _room(nbytes):
         handle.flush()
-        if os.fstat(handle.fileno()).st_size < nbytes:
-            handle.truncate(nbytes)
+        size = os.fstat(handle.fileno()).st_size
+        if size < nbytes:
+            if hasattr(os, "posix_fallocate"):
+                os.posix_fallocate(handle.fileno(), size, nbytes - size)
+            else:
+                handle.truncate(nbytes)
         mm = mmap.mmap(handle.fileno(), max(nbytes, 1))
     # Random access (a knot's pose, a kept sample) then maps the one page it reads, not
     # the 64 KB the kernel would fault in around it; the pages are in the page cache anyway.
@@ -138,9 +157,13 @@ class Builder:
             if self.rows > LIMITS.memory_rows:        # spill what came so far
                 self._file = _temporary()
                 for b in self.blocks:
-                    self._file.write(memoryview(b).cast("B"))
+                    self._write(b)
                 self.blocks = []
         else:
+            self._write(block)
+
+    def _write(self, block):
+        with _room(block.nbytes):
             self._file.write(memoryview(block).cast("B"))
 
     def finish(self) -> np.ndarray:

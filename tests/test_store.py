@@ -139,3 +139,13 @@ def test_streamed_attachment_is_the_record_add_attachment_writes(tmp_path):
     with open(tmp_path / "streamed.mcap", "rb") as f:
         (attachment,) = list(make_reader(f).iter_attachments())
     assert attachment.data == data
+
+
+def test_an_unusable_temporary_directory_is_one_clear_error(tmp_path, monkeypatch):
+    from pmcam.errors import InputError
+    missing = tmp_path / "gone"
+    monkeypatch.setenv("PMCAM_TMPDIR", str(missing))
+    with store.limits(memory_rows=0), pytest.raises(InputError) as info:
+        store.empty((1 << 18, 8))
+    assert str(info.value) == (f"{missing}: cannot write temporary row data (No such file or directory); "
+                               "set PMCAM_TMPDIR to a writable directory with room")
