@@ -9,6 +9,7 @@ libraries, which the kernel reclaims). Targets (issue 7): 100,000 poses in at mo
 15 s; 1,000,000 in at most 150 s with peak memory under 4 GiB; time growing linearly.
 """
 
+import gc
 import os
 import subprocess
 import sys
@@ -46,6 +47,9 @@ def main():
             with open(path, "w") as f:
                 f.write("x,y,z,i,j,k,feed\n")
                 np.savetxt(f, np.column_stack([big.positions, big.axes, np.full(n, 30.0)]), fmt="%.9f", delimiter=",")
+            # The child's peak would count this process's pages until it execs (vfork).
+            del big
+            gc.collect()
             t0 = time.perf_counter()
             child = subprocess.Popen(["pmcam", "-q", "plan", str(path), "-o", str(Path(tmp) / f"helix_{n}.mcap")],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
