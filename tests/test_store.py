@@ -93,7 +93,7 @@ def _plan(tmp_path, name, label, monkeypatch):
 
 
 @pytest.mark.parametrize("name, status", [("helix_5axis.csv", "planned"), ("circle_6axis.csv", "planned"),
-                                          ("untwisted_rapid_5axis.csv", "refused")])
+                                          ("crossing_6axis.csv", "refused")])
 def test_a_plan_in_tiny_chunks_on_disk_equals_the_plan_in_memory(tmp_path, monkeypatch, name, status):
     """Every long array on disk and every walk seven rows at a time (the reader's blocks,
     path poses, arc length, sample evaluation, repairs, feed, trajectory samples): the
