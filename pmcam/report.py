@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import store
 from .frames import wrap_angle
 from .machine import Machine
 from .redundancy import Resolution, Resolver, RowReport, search_rows
@@ -41,11 +42,13 @@ def atomic_output(path: str | os.PathLike, mode: str = "w"):
 
 
 def write_csv(path, header: list[str], columns: list[np.ndarray], formats: list[str] | None = None) -> None:
-    """Columns (each (n,)) as CSV with a header row, written atomically."""
+    """Columns (each (n,)) as CSV with a header row, written atomically, a chunk of rows
+    at a time (the setpoints of a long job are millions of rows)."""
     formats = formats or ["%.10g"] * len(columns)
     with atomic_output(path) as handle:
         handle.write(",".join(header) + "\n")
-        np.savetxt(handle, np.column_stack(columns), delimiter=",", fmt=formats)
+        for a, b in store.chunks(0, len(columns[0])):
+            np.savetxt(handle, np.column_stack([c[a:b] for c in columns]), delimiter=",", fmt=formats)
 
 
 def write_json(path, data) -> None:
