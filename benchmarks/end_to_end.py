@@ -9,7 +9,6 @@ libraries, which the kernel reclaims). Targets (issue 7): 100,000 poses in at mo
 15 s; 1,000,000 in at most 150 s with peak memory under 4 GiB; time growing linearly.
 """
 
-import gc
 import os
 import subprocess
 import sys
@@ -37,19 +36,22 @@ def _anonymous_mib(pid) -> float:
         return 0.0
 
 
+def write_toolpath(n: int, path: Path):
+    big = resample(read_toolpath(SAMPLES / "helix_5axis.csv", load_machine("seed")), n)
+    with open(path, "w") as f:
+        f.write("x,y,z,i,j,k,feed\n")
+        np.savetxt(f, np.column_stack([big.positions, big.axes, np.full(n, 30.0)]), fmt="%.9f", delimiter=",")
+
+
 def main():
+    if sys.argv[1:2] == ["--write"]:
+        return write_toolpath(int(sys.argv[2]), Path(sys.argv[3]))
     sizes = [int(a) for a in sys.argv[1:]] or [10_000, 100_000, 1_000_000]
-    tp = read_toolpath(SAMPLES / "helix_5axis.csv", load_machine("seed"))
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
-            big = resample(tp, n)
             path = Path(tmp) / f"helix_{n}.csv"
-            with open(path, "w") as f:
-                f.write("x,y,z,i,j,k,feed\n")
-                np.savetxt(f, np.column_stack([big.positions, big.axes, np.full(n, 30.0)]), fmt="%.9f", delimiter=",")
-            # The child's peak would count this process's pages until it execs (vfork).
-            del big
-            gc.collect()
+            # in another process: a child's peak counts its parent's pages until it execs
+            subprocess.run([sys.executable, __file__, "--write", str(n), str(path)], check=True)
             t0 = time.perf_counter()
             child = subprocess.Popen(["pmcam", "-q", "plan", str(path), "-o", str(Path(tmp) / f"helix_{n}.mcap")],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
