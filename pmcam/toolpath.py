@@ -14,9 +14,10 @@ Formats are those of spec/interfaces.md. A :class:`Toolpath` holds n rows:
 The tool frames these describe, with the torsion of five-axis input as the planner's
 free parameter, are built in :class:`pmcam.redundancy.PathPoses`.
 
-Readers stream the file line by line into typed arrays, so a million-row file costs a
-few tens of MB, and stop at the first unusable value with a :class:`ToolpathError`
-naming file, line and column.
+Readers stream the file line by line into typed arrays, moved a chunk of rows at a
+time into :mod:`pmcam.store` arrays (on disk for long files, so memory stays bounded),
+and stop at the first unusable value with a :class:`ToolpathError` naming file, line
+and column.
 """
 
 from __future__ import annotations
@@ -94,7 +95,6 @@ def _first_content_line(handle):
         if line.strip() and not line.lstrip().startswith("#"):
             return line
     return None
-
 
 
 class _Rows:
