@@ -133,11 +133,10 @@ def test_apt_errors_name_file_line_and_column(tmp_path, seed, text, where, messa
     assert message in str(err.value)
 
 
-def test_reading_a_large_file_stays_small(tmp_path, seed):
-    n = 100_000
+def _traced_read(tmp_path, seed, n):
     rng = np.random.default_rng(0)
     data = np.column_stack([rng.normal(size=(n, 3)), np.tile([0.0, 0.0, 1.0], (n, 1))])
-    path = tmp_path / "big.csv"
+    path = tmp_path / f"big{n}.csv"
     with open(path, "w") as f:
         f.write("x,y,z,i,j,k\n")
         np.savetxt(f, data, fmt="%.6f", delimiter=",")
@@ -145,5 +144,18 @@ def test_reading_a_large_file_stays_small(tmp_path, seed):
     tp = read_toolpath(path, seed)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert len(tp) == n
-    assert peak < 30 * 2 ** 20          # under 300 bytes a row: a million rows in a few hundred MB
+    np.testing.assert_allclose(tp.positions, data[:, :3], atol=5e-7)
+    return peak
+
+
+def test_reading_a_large_file_stays_small(tmp_path, seed):
+    assert _traced_read(tmp_path, seed, 100_000) < 30 * 2 ** 20     # in memory: under 300 bytes a row
+
+
+def test_a_file_read_to_disk_costs_the_same_memory_at_any_length(tmp_path, seed):
+    """Past the in-memory limit the rows go to disk a chunk at a time: reading four
+    times the rows allocates no more (about 0.5 MB here, for 25,000 or 100,000 rows)."""
+    from pmcam import store
+    with store.limits(memory_rows=1000):
+        short, long = (_traced_read(tmp_path, seed, n) for n in (25_000, 100_000))
+    assert long < 2 * 2 ** 20 and long < 1.2 * short
