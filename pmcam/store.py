@@ -10,7 +10,7 @@ allocated up front, so a full disk is a :class:`pmcam.errors.StorageError` (exit
 Its pages are page cache: the kernel writes them back and reclaims them, and
 :func:`release` drops them from the process's resident set, which every walk through
 :func:`chunks` does after each chunk. So the resident memory of a plan stays bounded
-however many rows it has; the disk holds about 0.5 KB a row.
+however many rows it has; the disk holds about 320 bytes a row.
 
 Code walks long arrays ``LIMITS.chunk_rows`` rows at a time (:func:`chunks`). Per-row
 arithmetic does not depend on where an array lives or on the chunk size (running sums
