@@ -24,6 +24,7 @@ import contextlib
 import mmap
 import os
 import tempfile
+import threading
 import weakref
 from dataclasses import dataclass, replace
 
@@ -39,7 +40,8 @@ class Limits:
 
 
 LIMITS = Limits()
-_MAPS: "weakref.WeakSet[mmap.mmap]" = weakref.WeakSet()
+_MAPS: "weakref.WeakSet[mmap.mmap]" = weakref.WeakSet()     # every live on-disk array's mapping
+_MAPS_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
@@ -87,12 +89,20 @@ def _mapped(handle, nbytes: int) -> mmap.mmap:
         mm = mmap.mmap(handle.fileno(), max(nbytes, 1))
     # Random access (a knot's pose, a kept sample) then maps the one page it reads, not
     # the 64 KB the kernel would fault in around it; the pages are in the page cache anyway.
-    mm.madvise(mmap.MADV_RANDOM)
+    _advise(mm, "MADV_RANDOM")
     return mm
 
 
+def _advise(mm: mmap.mmap, advice: str):
+    """madvise where the system has it (not on Windows); it changes residency, not data."""
+    if hasattr(mm, "madvise") and hasattr(mmap, advice):
+        with contextlib.suppress(ValueError):      # closed meanwhile
+            mm.madvise(getattr(mmap, advice))
+
+
 def _view(mm: mmap.mmap, shape, dtype) -> np.ndarray:
-    _MAPS.add(mm)
+    with _MAPS_LOCK:
+        _MAPS.add(mm)
     count = int(np.prod(shape))
     return np.frombuffer(mm, dtype=dtype, count=count).reshape(shape)
 
@@ -132,9 +142,10 @@ def chunks(lo: int, hi: int, size: int | None = None):
 def release():
     """Drop the pages of every on-disk array from this process's resident set (their
     contents stay in the file; the next access reads them back)."""
-    for mm in list(_MAPS):
-        with contextlib.suppress(ValueError):      # closed meanwhile
-            mm.madvise(mmap.MADV_DONTNEED)
+    with _MAPS_LOCK:                # (batch jobs on Dask share a process between threads)
+        maps = list(_MAPS)
+    for mm in maps:
+        _advise(mm, "MADV_DONTNEED")
 
 
 class Builder:
