@@ -55,15 +55,15 @@ def command(ctx, toolpath, machine, work_offset, units, objective, smoothness, t
                           feed=feed, tolerance=tolerance, rate=rate, log_rate=log_rate, log=output, json=json_path,
                           map=map_path, setpoints=setpoints, plot=plot_path,
                           command="pmcam " + " ".join(shlex.quote(a) for a in argv))
-    from pmcam.plan import STAGES
+    from pmcam.plan import overall_progress
     quiet = (ctx.obj or {}).get("quiet") or not sys.stderr.isatty()
-    with click.progressbar(length=len(STAGES), label="plan", file=sys.stderr, hidden=quiet,
+    steps = 1000
+    with click.progressbar(length=steps, label="plan", file=sys.stderr, hidden=quiet,
                            item_show_func=lambda stage: stage) as bar:
-        def progress(stage):
-            done = STAGES.index(stage)
-            bar.update(done - bar.pos, stage)
+        def progress(stage, fraction):
+            bar.update(max(0, int(steps * overall_progress(stage, fraction)) - bar.pos), stage)   # never back
         outcome = run_plan(toolpath, options, progress)
-        bar.update(len(STAGES) - bar.pos, "done")
+        bar.update(steps - bar.pos, "done")
     report, m, path = outcome.report, outcome.machine, outcome.toolpath
     for warning in path.warnings:
         click.echo(f"pmcam: warning: {warning}", err=True)

@@ -54,30 +54,40 @@ class PlanOutcome:
     warnings: list = field(default_factory=list)
 
 
-def load_inputs(toolpath_path, options: PlanOptions):
+def load_inputs(toolpath_path, options: PlanOptions, progress=None):
     """The machine (with the work offset applied) and the toolpath, or an InputError."""
     machine = load_machine(options.machine)
     if options.work_offset is not None:
         machine = machine.with_work_offset(options.work_offset)
-    return machine, read_toolpath(toolpath_path, machine, options.units)
+    return machine, read_toolpath(toolpath_path, machine, options.units, progress)
 
 
 STAGES = ("read", "resolve", "time", "log")
+#: Rough shares of a long plan's time per stage (a million-pose helix: 8, 88, 3, 1 %;
+#: 100,000 poses: 10, 63, 24, 3 %), to show one progress bar for the whole plan.
+STAGE_SHARES = {"read": 0.08, "resolve": 0.80, "time": 0.09, "log": 0.03}
+
+
+def overall_progress(stage: str, fraction: float) -> float:
+    """The share of the whole plan done at ``fraction`` (0 to 1) of ``stage``."""
+    done = sum(STAGE_SHARES[s] for s in STAGES[:STAGES.index(stage)])
+    return done + STAGE_SHARES[stage] * min(max(fraction, 0.0), 1.0)
 
 
 def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     """Plan one toolpath. Unusable input raises :class:`pmcam.errors.InputError`; a plan
     refused on its merits comes back with status "refused" (and its report).
-    ``progress(stage)`` is called as each of :data:`STAGES` begins."""
-    report_stage = progress or (lambda stage: None)
+    ``progress(stage, fraction)`` hears each of :data:`STAGES` begin (fraction 0) and
+    reading, resolution and timing go on (fractions rising to 1; see :func:`resolve`
+    for how its repairs count)."""
+    hear = progress or (lambda stage, fraction: None)
 
-    def progress(stage):
+    def stage(name):
         store.release()          # the pages of one stage's long arrays leave the resident set
-        report_stage(stage)
-    progress("read")
-    machine, toolpath = load_inputs(toolpath_path, options)
-    progress("resolve")
-    resolution = resolve(machine, toolpath, options.resolution_settings())
+        hear(name, 0.0)
+        return lambda fraction: hear(name, fraction)
+    machine, toolpath = load_inputs(toolpath_path, options, stage("read"))
+    resolution = resolve(machine, toolpath, options.resolution_settings(), progress=stage("resolve"))
     report = plan_report(machine, toolpath, resolution)
     outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
                           warnings=list(toolpath.warnings))
@@ -92,10 +102,11 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
                              if alone else "") + "; nothing was planned")
         return _finish(outcome, options)
     from .timing import TimingSettings, time_plan
-    progress("time")
+    timed = stage("time")
     try:
         timing = time_plan(machine, toolpath, resolution,
-                           TimingSettings(feed=options.feed, tolerance=options.tolerance, rate=options.rate))
+                           TimingSettings(feed=options.feed, tolerance=options.tolerance, rate=options.rate),
+                           progress=timed)
     except RefusedError as exc:
         outcome.status, outcome.reason = "refused", str(exc)
         report["timing_refused"] = str(exc)
@@ -105,7 +116,7 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     if options.setpoints:
         write_setpoints(options.setpoints, timing.samples)
     from .log import LogSettings, write_plan_log
-    progress("log")
+    stage("log")
     log_path = Path(options.log) if options.log else Path(Path(toolpath_path).stem + ".mcap")
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
                             settings={k: v for k, v in asdict(options).items()

@@ -653,25 +653,37 @@ class Resolution:
 
 
 def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
-            *, compare: bool = True, alpha_ends: tuple[float, float] | None = None) -> Resolution:
+            *, compare: bool = True, alpha_ends: tuple[float, float] | None = None,
+            progress=None) -> Resolution:
     """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring).
     ``alpha_ends`` pins alpha (rad) at the first and last row of a one-segment path
-    (positioning moves must join the configurations before and after them)."""
+    (positioning moves must join the configurations before and after them).
+    ``progress(fraction)`` hears how far the work is, after each chunk of samples
+    evaluated: a segment's k-th pass over its samples (k = 0, 1, ...; repairs pass
+    again, how often is not known ahead) covers the share 2^-(k+1) of it, and the last
+    pass over every sample the last 15 %."""
     settings = settings or ResolutionSettings()
     res = Resolver(machine, toolpath, settings)
     n = len(toolpath)
+    hear = progress or (lambda fraction: None)
+
+    def passing(lo, hi, k):
+        return lambda row: hear(0.85 * (lo + (hi - lo) * (1 - 0.5 ** k + 0.5 ** (k + 1) * (row - lo)
+                                                              / max(hi - lo, 1))) / n)
     alpha, tau = store.empty(n), store.empty(n)
     segments = []
     # torsion side of the previous segment (five-axis input); a plan starts at rest
     sign = float(np.sign(wrap_angle(machine.rest_pose[3] + machine.rest_pose[5])))
     for lo, hi in res.segments():
         extra = np.zeros(0)
+        passes = 0
         for round_ in range(settings.repair_rounds + 1):
             # the smoothed knots and, should they fail somewhere, the DP's own
             candidates = []
             for seg in _solve_segment(res, lo, hi, extra, alpha_ends, sign):
                 a_s, t_s = _to_samples(res, seg)
-                bad = _failing_samples(res, lo, hi, a_s, t_s)
+                bad = _failing_samples(res, lo, hi, a_s, t_s, passing(lo, hi, passes))
+                passes += 1
                 bad_mid = _failing_midpoints(res, seg)
                 candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
                 if candidates[-1][0] == 0:
@@ -710,6 +722,7 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         per_sample["worst"][a:b] = result.worst[:, 0]
         failing.append(a + np.flatnonzero(result.worst[:, 0] < 0))
         actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
+        hear(0.85 + 0.15 * b / n)
     failing = np.concatenate(failing) if failing else np.zeros(0, dtype=int)
     infeasible = search_rows(res, failing) if failing.size else []
     resolution = Resolution(
@@ -1082,13 +1095,16 @@ def _sample_poses(res: Resolver, a, b, tau):
                                    tau if res.path.five_axis else None)
 
 
-def _failing_samples(res: Resolver, lo, hi, alpha, tau) -> np.ndarray:
-    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,))."""
+def _failing_samples(res: Resolver, lo, hi, alpha, tau, progress=None) -> np.ndarray:
+    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,));
+    ``progress(row)`` hears each chunk's end."""
     out = []
     for a, b in store.chunks(lo, hi):
         poses = _sample_poses(res, a, b, tau[a - lo:b - lo])
         worst = evaluate_states(res.machine, poses, alpha[a - lo:b - lo, None], res.settings.objective)[1]
         out.append(a - lo + np.flatnonzero(worst[:, 0] < 0))
+        if progress:
+            progress(b)
     return np.concatenate(out) if out else np.zeros(0, dtype=int)
 
 

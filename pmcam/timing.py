@@ -734,8 +734,9 @@ def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, setti
 # --- the whole plan ---------------------------------------------------------------------------
 
 def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
-              settings: TimingSettings | None = None) -> TimingResult:
-    """Every cutting segment and every positioning move, rest to rest."""
+              settings: TimingSettings | None = None, progress=None) -> TimingResult:
+    """Every cutting segment and every positioning move, rest to rest.
+    ``progress(fraction)`` hears the share of rows timed, after each segment."""
     settings = settings or TimingSettings()
     if not resolution.ok:
         raise RefusedError("the path was not resolved feasibly; nothing to time")
@@ -784,6 +785,8 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
             reductions.extend(reds)
         current_q, current_pose, current_alpha, current_row = (
             resolution.actuators[hi - 1], resolution.poses[hi - 1], resolution.alpha[hi - 1], hi - 1)
+        if progress:
+            progress(hi / len(toolpath))
     position(current_q, current_pose, current_alpha, current_row,
              rest_q, machine.rest_pose, machine.rest_alpha, None)
     samples = Samples.concatenate(parts)

@@ -64,9 +64,12 @@ def unit_scale(units: str | None, machine: Machine) -> float:
     return LENGTH_UNITS_M[units] / LENGTH_UNITS_M[machine.length_unit]
 
 
-def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None = None) -> Toolpath:
+def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None = None,
+                  progress=None) -> Toolpath:
     """Read a CSV or APT CLDATA toolpath (chosen by content: APT files start with an APT
-    word, CSV files with a header row) in ``units`` (default: the machine's unit)."""
+    word, CSV files with a header row) in ``units`` (default: the machine's unit).
+    ``progress(fraction)`` hears how much of the file has been read, a chunk of rows at
+    a time."""
     path = Path(path)
     if units is not None and units not in LENGTH_UNITS_M:
         raise ToolpathError(path, None, None, f"unknown unit {units!r} (use one of {', '.join(LENGTH_UNITS_M)})")
@@ -79,9 +82,10 @@ def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None =
         try:
             first = _first_content_line(handle)
             handle.seek(0)
+            rows = _Rows(handle, progress)
             if first is not None and _APT_START.match(first):
-                return _read_apt(handle, str(path), machine, units)
-            return _read_csv(handle, str(path), scale)
+                return _read_apt(handle, str(path), machine, units, rows)
+            return _read_csv(handle, str(path), scale, rows)
         except UnicodeDecodeError as exc:
             raise ToolpathError(path, None, None, f"not a text file ({exc.reason})") from None
 
@@ -102,12 +106,18 @@ class _Rows:
     (``store.LIMITS.chunk_rows``) into :class:`pmcam.store.Builder` s, so a long file goes
     to disk as it is read."""
 
-    def __init__(self, names, typecodes=None):
+    def __init__(self, handle, progress=None):
+        self.handle, self.progress = handle, progress
+        self.size = os.fstat(handle.fileno()).st_size
+        self.count = 0
+
+    def columns(self, names, typecodes=None):
+        """Start the named columns (typecodes of :mod:`array`, default "d"); their arrays."""
         typecodes = typecodes or {}
         self.codes = {n: typecodes.get(n, "d") for n in names}
         self.values = {n: array(c) for n, c in self.codes.items()}
         self.built = {n: store.Builder((), _DTYPES[c]) for n, c in self.codes.items()}
-        self.count = 0
+        return self.values           # (the same dict as its arrays move to the store)
 
     def row_done(self):
         self.count += 1
@@ -118,6 +128,8 @@ class _Rows:
         for n, code in self.codes.items():
             self.built[n].append(np.frombuffer(self.values[n], dtype=_DTYPES[code]))
             self.values[n] = array(code)
+        if self.progress and self.size:          # the byte position of the buffered reader
+            self.progress(min(1.0, self.handle.buffer.tell() / self.size))
 
     def finish(self) -> dict:
         self._flush()
@@ -156,7 +168,7 @@ _KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsi
 _MOTION = {"cut": False, "g1": False, "g01": False, "rapid": True, "g0": True, "g00": True}
 
 
-def _read_csv(handle, source: str, scale: float) -> Toolpath:
+def _read_csv(handle, source: str, scale: float, rows: "_Rows") -> Toolpath:
     header = None
     header_line = 0
     lineno = 0
@@ -201,8 +213,7 @@ def _read_csv(handle, source: str, scale: float) -> Toolpath:
                             "a torsion column goes with i, j, k input only (phi, theta, psi fix it)")
 
     numeric = ["x", "y", "z", *orient] + [n for n in ("feed", "torsion") if n in index]
-    rows = _Rows([*numeric, "rapid", "lines"], {"rapid": "b", "lines": "q"})
-    columns = rows.values          # (the same dict as its arrays move to the store)
+    columns = rows.columns([*numeric, "rapid", "lines"], {"rapid": "b", "lines": "q"})
     motion_col = index.get("motion")
     ncols = len(names)
     feed_now = math.nan
@@ -286,11 +297,10 @@ _FEED_UNITS_M = {"MMPM": 1e-3, "IPM": 0.0254}
 _APT_UNITS = {"MM": "mm", "INCHES": "in", "INCH": "in", "CM": "cm", "FEET": None}
 
 
-def _read_apt(handle, source: str, machine: Machine, units: str | None) -> Toolpath:
+def _read_apt(handle, source: str, machine: Machine, units: str | None, rows: "_Rows") -> Toolpath:
     """APT CLDATA. ``UNITS/MM|INCHES|CM`` sets the coordinate unit unless ``units`` is given."""
     file_units = None
-    rows = _Rows(["x", "y", "z", "i", "j", "k", "feed", "rapid", "lines"], {"rapid": "b", "lines": "q"})
-    parsed = rows.values           # (the same dict as its arrays move to the store)
+    parsed = rows.columns(["x", "y", "z", "i", "j", "k", "feed", "rapid", "lines"], {"rapid": "b", "lines": "q"})
     skipped: dict[str, list[int]] = {}
     axis = (0.0, 0.0, 1.0)
     feed_now = math.nan

@@ -140,5 +140,6 @@ def test_plan_reports_its_stages_as_they_begin(tmp_path):
     for name, stages, status in (("circle_6axis.csv", ["read", "resolve", "time", "log"], "planned"),
                                  ("crossing_6axis.csv", ["read", "resolve"], "refused")):
         seen = []
-        outcome = run_plan(SAMPLES / name, PlanOptions(log=str(tmp_path / "out.mcap")), seen.append)
+        outcome = run_plan(SAMPLES / name, PlanOptions(log=str(tmp_path / "out.mcap")),
+                           lambda stage, fraction: seen.append(stage) if fraction == 0 else None)
         assert (seen, outcome.status) == (stages, status)

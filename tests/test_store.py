@@ -149,3 +149,24 @@ def test_an_unusable_temporary_directory_is_one_clear_error(tmp_path, monkeypatc
         store.empty((1 << 18, 8))
     assert str(info.value) == (f"{missing}: cannot write temporary row data (No such file or directory); "
                                "set PMCAM_TMPDIR to a writable directory with room")
+
+
+def test_plan_progress_rises_through_the_stages_to_the_end(tmp_path):
+    """Each stage begins at 0 and its fractions rise; reading, resolution and timing
+    reach 1 (the helix's resolution passes over its rows more than once)."""
+    from pmcam.plan import STAGES, overall_progress
+    heard = []
+    with store.limits(chunk_rows=64):             # 641 rows: ten chunks a pass
+        outcome = run_plan(SAMPLES / "helix_5axis.csv", PlanOptions(log=str(tmp_path / "h.mcap")),
+                           lambda stage, fraction: heard.append((stage, fraction)))
+    assert outcome.status == "planned"
+    assert [s for i, (s, _) in enumerate(heard) if i == 0 or heard[i - 1][0] != s] == list(STAGES)
+    for name in STAGES:
+        fractions = [f for s, f in heard if s == name]
+        assert fractions[0] == 0.0 and all(0 <= f <= 1 for f in fractions)
+        assert fractions == sorted(fractions), name
+        if name != "log":
+            assert fractions[-1] == pytest.approx(1.0), name
+    assert len([f for s, f in heard if s == "resolve"]) > 20 and len([f for s, f in heard if s == "read"]) > 10
+    whole = [overall_progress(s, f) for s, f in heard]
+    assert whole == sorted(whole) and whole[-1] <= 1.0
