@@ -234,11 +234,11 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
         pieces = _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, settings.jerk_iterations, settings.lp_window)
         t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate)
         position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t, settings.rate)
-        worst = ratios.max(axis=1)
-        if worst.max() <= 1.0:
+        over = np.concatenate([a + np.flatnonzero(ratios[a:b].max(axis=1) > 1.0)
+                               for a, b in store.chunks(0, len(ratios))])
+        if over.size == 0:
             break
         # tighten the limit that a sample exceeds at the gridpoints on either side of it
-        over = np.flatnonzero(worst > 1.0)
         k = np.clip(np.searchsorted(s0, s_t[over]), 1, n - 1)
         for col, limit in ((0, xbar), (1, acc), (2, jerk)):
             hit = ratios[over, col] > 1.0
@@ -255,7 +255,10 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
                                                                          settings.rate)
             if ratios.max() <= 1.0:
                 break
-    samples = Samples(t, position, velocity, acceleration, np.interp(s_t, s0, rows))
+    row = store.empty(len(s_t))
+    for a, b in store.chunks(0, len(s_t)):
+        row[a:b] = np.interp(s_t[a:b], s0, rows)
+    samples = Samples(t, position, velocity, acceleration, row)
     duration = float(t[-1])
     # what the executed trajectory does: TCP speed against the commanded feed
     grid_rows = np.asarray(rows, dtype=float)
@@ -279,7 +282,7 @@ def _actuator_samples(machine, path, s, sd, sdd, rate):
     act = machine.actuators
     n = len(s)
     position, velocity, acceleration = (store.empty((n, 7)) for _ in range(3))
-    ratios = np.zeros((n, 3))
+    ratios = store.full((n, 3), 0.0)
     for a, b in store.chunks(0, n):
         d1, d2 = path(s[a:b], 1)[:, :7], path(s[a:b], 2)[:, :7]
         position[a:b] = path(s[a:b], 0)[:, :7]
@@ -538,15 +541,16 @@ def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations, window=2000):
 def _sample_pieces(pieces, rate, slow=1.0):
     """Samples t, s, s_dot, s_ddot of the pieces, one after the other (the rest between
     two appears once), slowed uniformly by ``slow`` >= 1."""
-    out = [[], [], [], []]
+    out = [store.Builder() for _ in range(4)]
     offset = 0.0
-    for s_p, x, d in pieces:
+    for i, (s_p, x, d) in enumerate(pieces):
         t, s, sd, sdd = _profile_samples(s_p, x / slow ** 2, d / slow ** 2, rate)
-        first = 1 if out[0] else 0
-        for o, v in zip(out, (t[first:] + offset, s[first:], sd[first:], sdd[first:])):
-            o.append(v)
+        first = 1 if i else 0
+        for a, b in store.chunks(first, len(t)):
+            for o, v in zip(out, (t[a:b] + offset, s[a:b], sd[a:b], sdd[a:b])):
+                o.append(v)
         offset += t[-1]
-    return tuple(np.concatenate(o) for o in out)
+    return tuple(o.finish() for o in out)
 
 
 def _profile_samples(s0, x, d, rate):
@@ -584,30 +588,33 @@ def _profile_samples(s0, x, d, rate):
     total = t_f[-1] + t_b
     steps = max(1, int(math.ceil(total * rate - 1e-9)))
     c = steps / rate / total                               # the stretch
-    t = np.arange(steps + 1) / rate
-    tu = np.minimum(t / c, total)                          # unstretched times
-    s, sd, sdd = np.empty_like(t), np.empty_like(t), np.empty_like(t)
-    first, last = tu <= t_a, tu >= t_f[-1]
-    mid = ~first & ~last
-    tau = tu[first]
-    s[first], sd[first], sdd[first] = s0[0] + j_a * tau ** 3 / 6, j_a * tau ** 2 / 2, j_a * tau
-    tau = total - tu[last]
-    s[last], sd[last], sdd[last] = s0[-1] - j_b * tau ** 3 / 6, j_b * tau ** 2 / 2, -j_b * tau
-    inside = np.flatnonzero(mid) if len(s_f) > 1 else np.zeros(0, dtype=int)
-    for a, b in store.chunks(0, len(inside)):
-        # invert t(s) by Newton's method within each fine interval: s_dot = sqrt(x(s))
-        at = inside[a:b]
-        tm = tu[at]
-        j = np.clip(np.searchsorted(t_f, tm, side="right") - 1, 0, len(s_f) - 2)
-        sm = s_f[j] + (tm - t_f[j]) * np.sqrt(quadratic(s_f[j])[0])
-        for _ in range(6):
-            sm = np.clip(sm, s_f[j], s_f[j + 1])
-            sm = sm + (tm - t_f[j] - elapsed(s_f[j], sm)) * np.sqrt(quadratic(sm)[0])
-        s[at] = np.clip(sm, s_f[j], s_f[j + 1])
-        xq, dq = quadratic(s[at])
-        sd[at], sdd[at] = np.sqrt(xq), dq / 2
-    s[-1] = s0[-1]
-    return t, s, sd / c, sdd / c ** 2
+    count = steps + 1
+    t, s, sd, sdd = (store.empty(count) for _ in range(4))
+    for a, b in store.chunks(0, count):
+        t[a:b] = np.arange(a, b) / rate
+        tu = np.minimum(t[a:b] / c, total)                 # unstretched times
+        sa, sda, sdda = np.empty(b - a), np.empty(b - a), np.empty(b - a)
+        first, last = tu <= t_a, tu >= t_f[-1]
+        mid = ~first & ~last
+        tau = tu[first]
+        sa[first], sda[first], sdda[first] = s0[0] + j_a * tau ** 3 / 6, j_a * tau ** 2 / 2, j_a * tau
+        tau = total - tu[last]
+        sa[last], sda[last], sdda[last] = s0[-1] - j_b * tau ** 3 / 6, j_b * tau ** 2 / 2, -j_b * tau
+        if mid.any() and len(s_f) > 1:
+            # invert t(s) by Newton's method within each fine interval: s_dot = sqrt(x(s))
+            tm = tu[mid]
+            j = np.clip(np.searchsorted(t_f, tm, side="right") - 1, 0, len(s_f) - 2)
+            sm = s_f[j] + (tm - t_f[j]) * np.sqrt(quadratic(s_f[j])[0])
+            for _ in range(6):
+                sm = np.clip(sm, s_f[j], s_f[j + 1])
+                sm = sm + (tm - t_f[j] - elapsed(s_f[j], sm)) * np.sqrt(quadratic(sm)[0])
+            sa[mid] = np.clip(sm, s_f[j], s_f[j + 1])
+            xq, dq = quadratic(sa[mid])
+            sda[mid], sdda[mid] = np.sqrt(xq), dq / 2
+        if b == count:
+            sa[-1] = s0[-1]
+        s[a:b], sd[a:b], sdd[a:b] = sa, sda / c, sdda / c ** 2
+    return t, s, sd, sdd
 
 
 # --- positioning moves ----------------------------------------------------------------------
