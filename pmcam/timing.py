@@ -230,9 +230,18 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
     n = len(s0)
     acc = np.tile(amax, (n, 1))
     jerk = np.tile(act.jerk_max * settings.margin, (n, 1))
+    # A profile far slower than the optimum is a degenerate program, not a plan (and
+    # sampling it would ask for billions of samples).
+    longest = DEGENERATE * max(optimum, 1.0 / settings.rate)
+
+    def sampled(pieces, slow=1.0):
+        try:
+            return _sample_pieces(pieces, settings.rate, slow, longest)
+        except _Degenerate as exc:
+            raise _degenerate_failure(rows, exc.duration, optimum) from None
     for attempt in range(6):
         pieces = _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, settings.jerk_iterations, settings.lp_window)
-        t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate)
+        t, s_t, sd_t, sdd_t = sampled(pieces)
         position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t, settings.rate)
         over = np.concatenate([a + np.flatnonzero(ratios[a:b].max(axis=1) > 1.0)
                                for a, b in store.chunks(0, len(ratios))])
@@ -250,7 +259,7 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
         c = 1.0
         for _ in range(20):
             c *= max(ratios[:, 0].max(), math.sqrt(ratios[:, 1].max()), ratios[:, 2].max() ** (1 / 3)) * 1.01
-            t, s_t, sd_t, sdd_t = _sample_pieces(pieces, settings.rate, c)
+            t, s_t, sd_t, sdd_t = sampled(pieces, c)
             position, velocity, acceleration, ratios = _actuator_samples(machine, path, s_t, sd_t, sdd_t,
                                                                          settings.rate)
             if ratios.max() <= 1.0:
@@ -538,13 +547,34 @@ def _jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations, window=2000):
     return pieces
 
 
-def _sample_pieces(pieces, rate, slow=1.0):
+#: A jerk-limited profile more than this many times slower than the velocity- and
+#: acceleration-limited optimum is refused as a degenerate program.
+DEGENERATE = 100.0
+
+
+class _Degenerate(Exception):
+    def __init__(self, duration):
+        self.duration = duration
+
+
+def _degenerate_failure(rows, duration, optimum) -> RefusedError:
+    first, last = rows[0], rows[-1]
+    where = (f"of rows {int(first) + 1}-{int(last) + 1}" if np.isfinite(first) and np.isfinite(last)
+             else "of a positioning move")
+    return RefusedError(f"the jerk-limited profile {where} would take {duration:.4g} s, more than "
+                        f"{DEGENERATE:g} times the velocity- and acceleration-limited {optimum:.4g} s: "
+                        "the jerk program degenerated (it does where s_dot^2 falls below about 1e-5 "
+                        "in the machine's unit, at very slow feeds); nothing was planned")
+
+
+def _sample_pieces(pieces, rate, slow=1.0, longest=math.inf):
     """Samples t, s, s_dot, s_ddot of the pieces, one after the other (the rest between
-    two appears once), slowed uniformly by ``slow`` >= 1."""
+    two appears once), slowed uniformly by ``slow`` >= 1. A piece longer than
+    ``longest`` seconds raises _Degenerate before it is sampled."""
     out = [store.Builder() for _ in range(4)]
     offset = 0.0
     for i, (s_p, x, d) in enumerate(pieces):
-        t, s, sd, sdd = _profile_samples(s_p, x / slow ** 2, d / slow ** 2, rate)
+        t, s, sd, sdd = _profile_samples(s_p, x / slow ** 2, d / slow ** 2, rate, longest)
         first = 1 if i else 0
         for a, b in store.chunks(first, len(t)):
             for o, v in zip(out, (t[a:b] + offset, s[a:b], sd[a:b], sdd[a:b])):
@@ -553,7 +583,7 @@ def _sample_pieces(pieces, rate, slow=1.0):
     return tuple(o.finish() for o in out)
 
 
-def _profile_samples(s0, x, d, rate):
+def _profile_samples(s0, x, d, rate, longest=math.inf):
     """Sample the profile x = s_dot^2 on s0 (slopes d = dx/ds) at ``rate``: x(s) is the
     C1 piecewise quadratic of :func:`_jerk_lp` between the second and the last-but-one
     gridpoints, and the first and last intervals are the constant-jerk start and stop
@@ -586,6 +616,8 @@ def _profile_samples(s0, x, d, rate):
     s_f = np.append((s0[1:-2, None] + h[1:-1, None] * frac).ravel(), s0[-2])
     t_f = t_a + np.concatenate([[0.0], np.cumsum(elapsed(s_f[:-1], s_f[1:]))])
     total = t_f[-1] + t_b
+    if total > longest:
+        raise _Degenerate(total)
     steps = max(1, int(math.ceil(total * rate - 1e-9)))
     c = steps / rate / total                               # the stretch
     count = steps + 1

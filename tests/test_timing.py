@@ -203,3 +203,19 @@ def test_slowest_feed_between_kept_samples_in_chunks_is_the_reduction_of_all_row
     with store.limits(chunk_rows=chunk):
         got = _slowest_feed(SimpleNamespace(feed=feed), lo, hi, keep, TimingSettings(), seed)
     np.testing.assert_array_equal(got, expected)
+
+
+def test_a_profile_far_slower_than_its_optimum_is_refused_before_it_is_sampled():
+    """A jerk program that degenerates (here a gridpoint where s_dot falls to zero inside
+    the path) would take hours and ask for billions of samples: it raises before any
+    sample is made, and time_path turns that into a refusal naming the rows."""
+    from pmcam.timing import _Degenerate, _profile_samples
+    s0 = np.linspace(0.0, 1.0, 11)
+    x = np.ones(11)
+    x[[0, -1]] = 0.0
+    t = _profile_samples(s0, x, np.zeros(11), 1000.0, longest=100.0)[0]
+    assert 1.0 < t[-1] < 100.0
+    x[5] = 0.0                                       # a stop in the middle of the path
+    with pytest.raises(_Degenerate) as info:
+        _profile_samples(s0, x, np.zeros(11), 1000.0, longest=100.0)
+    assert info.value.duration > 100.0
