@@ -380,6 +380,16 @@ def _binding_limits(machine, path, s0, sd, feed_limit, settings) -> np.ndarray:
 
 
 def _jerk_lp(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
+    """:func:`_jerk_lp_unit` in units of the largest x: HiGHS's tolerances are absolute
+    (1e-7), and a slow feed on a machine in metres makes x = s_dot^2 a few 1e-6. With
+    x = X * scale the acceleration rows scale by 1 / scale and the jerk rows (which carry
+    sqrt(x)) by 1 / scale^1.5."""
+    scale = float(np.max(xbar)) if np.max(xbar) > 0 else 1.0
+    x, d = _jerk_lp_unit(cspl, s0, xbar / scale, acc / scale, jerk / scale ** 1.5, window, overlap)
+    return x * scale, d * scale
+
+
+def _jerk_lp_unit(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
     """The jerk-limited profile x = s_dot^2 on the grid s0 (k,) below the TOPP-RA optimum
     ``xbar`` (k,), by linear programming in overlapping windows. Returns x and its slope
     dx/ds at the gridpoints, (k,) each.
@@ -465,8 +475,23 @@ def _jerk_lp(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
                 add((kk + end, m + kk + end, m + kk, m + kk + 1),
                     (sign * d3[g], sign * 1.5 * d2[g + end], -sign * 0.5 * d1[g + end] / hk[on],
                      sign * 0.5 * d1[g + end] / hk[on]), bound)
+        # x >= 0 between gridpoints too: the middle Bezier point of each inner interval's
+        # quadratic, x_k + d_k h_k / 2, is not negative. (At very slow feeds, where the jerk
+        # rows carry a tiny sqrt(x), the slopes otherwise swung x below zero between
+        # gridpoints, and the machine all but stopped there.)
+        # (These rows are added after the round-off cleaning, which their h / 2 would not
+        # survive next to the jerk rows' coefficients.)
         vals = np.concatenate(vals)
         vals[np.abs(vals) < 1e-9 * np.abs(vals).max()] = 0.0   # spline round-off, not geometry
+        vals = [vals]
+        bezier = np.flatnonzero((idx[:-1] > 0) & (idx[:-1] < n - 2))
+        bezier = bezier[(start == 0) | (bezier >= 2)][:, None]
+        add((bezier, m + bezier), (-2 / h[idx[bezier]], -1.0), np.zeros(bezier.shape))
+        # and not above the larger bound of its ends, which also keeps the slopes from
+        # alternating freely where x sits at its bound (nothing else fixes them there)
+        top = np.maximum(xb[bezier, 1], xb[bezier + 1, 1])
+        add((bezier, m + bezier), (2 / h[idx[bezier]], 1.0), 2 / h[idx[bezier]] * top)
+        vals = np.concatenate(vals)
         a_ub = coo_matrix((vals, (np.concatenate(rows), np.concatenate(cols))), shape=(count, 2 * m)).tocsr()
         # equalities: C1 quadratics on the inner intervals, the constant-jerk end intervals
         inner = np.flatnonzero((idx[:-1] > 0) & (idx[:-1] < n - 2))
@@ -563,8 +588,7 @@ def _degenerate_failure(rows, duration, optimum) -> RefusedError:
              else "of a positioning move")
     return RefusedError(f"the jerk-limited profile {where} would take {duration:.4g} s, more than "
                         f"{DEGENERATE:g} times the velocity- and acceleration-limited {optimum:.4g} s: "
-                        "the jerk program degenerated (it does where s_dot^2 falls below about 1e-5 "
-                        "in the machine's unit, at very slow feeds); nothing was planned")
+                        "the jerk program degenerated; nothing was planned")
 
 
 def _sample_pieces(pieces, rate, slow=1.0, longest=math.inf):

@@ -219,3 +219,19 @@ def test_a_profile_far_slower_than_its_optimum_is_refused_before_it_is_sampled()
     with pytest.raises(_Degenerate) as info:
         _profile_samples(s0, x, np.zeros(11), 1000.0, longest=100.0)
     assert info.value.duration > 100.0
+
+
+def test_a_very_slow_feed_runs_at_the_feed_within_every_limit(seed):
+    """At 0.05 mm/min (s_dot^2 about 7e-7, what 100 mm/min is on a machine in metres) the
+    jerk program's slopes could swing x below zero between gridpoints and the plan took
+    10,000 times its optimum; now the cut runs at the feed, 0.3 % over the optimum."""
+    tp = read_toolpath(SAMPLES / "crossing_5axis.csv", seed)
+    timing = time_plan(seed, tp, resolve(seed, tp, compare=False), TimingSettings(feed=0.05))
+    assert timing.cutting_optimum <= timing.cutting_time <= 1.01 * timing.cutting_optimum
+    assert timing.feed_share > 0.95
+    s, act = timing.samples, seed.actuators
+    v = np.diff(s.position, axis=0) / 1e-3
+    a = np.diff(v, axis=0) / 1e-3
+    assert np.all(np.abs(v) <= act.velocity_max * (1 + 1e-3))
+    assert np.all(np.abs(a) <= act.acceleration_max * (1 + 1e-3))
+    assert np.all(np.abs(np.diff(a, axis=0)) / 1e-3 <= act.jerk_max * (1 + 1e-3))
