@@ -28,13 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, store
 from .dexterity import dexterity_indices
 from .errors import LogFileError
 from .frames import poses_to_transforms, wrap_angle
 from .kinematics import forward_kinematics, platform_geometry
 from .machine import ACTUATOR_NAMES, LENGTH_UNITS_M, Machine
 from .report import atomic_output
+from .timing import Samples
 
 TOPICS = {"/joints": "foxglove.JointStates", "/tf": "foxglove.FrameTransform",
           "/tcp": "foxglove.PoseInFrame", "/scene": "foxglove.SceneUpdate",
@@ -132,11 +133,15 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
 
     log = log or LogSettings()
     samples = timing.samples
-    rate = 1.0 / float(np.median(np.diff(samples.t))) if len(samples.t) > 1 else 1.0
+    rate = 1.0 / float(np.median(np.diff(samples.t[:store.LIMITS.chunk_rows]))) if len(samples.t) > 1 else 1.0
     base = int(time.time()) * 1_000_000_000
     scale = LENGTH_UNITS_M[machine.length_unit]          # machine unit to metres
     step = max(1, int(round(rate / log.log_rate)))
     logged = np.unique(np.append(np.arange(0, len(samples.t), step), len(samples.t) - 1))
+    # the logged samples alone, gathered a chunk at a time (the trajectory may be on disk)
+    samples = Samples(*(store.take(getattr(samples, f), logged)
+                        for f in ("t", "position", "velocity", "acceleration", "row")))
+    logged = np.arange(len(logged))
     poses, alphas = sample_poses(machine, samples, resolution, logged)
     platform_in_base = poses_to_transforms(poses)
     tool_in_base = platform_in_base @ machine.tool_in_platform

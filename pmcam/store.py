@@ -130,6 +130,16 @@ def full(shape, value, dtype=float) -> np.ndarray:
     return out
 
 
+def take(array: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``array[rows]`` (rows sorted) in memory, gathered a chunk of the array's rows at a
+    time, so that a sparse pick from a long on-disk array does not make it resident."""
+    out = np.empty((len(rows), *array.shape[1:]), array.dtype)
+    for a, b in chunks(0, len(array)):
+        i, j = np.searchsorted(rows, (a, b))
+        out[i:j] = array[rows[i:j]]
+    return out
+
+
 def chunks(lo: int, hi: int, size: int | None = None):
     """(a, b) row ranges covering lo..hi-1, ``LIMITS.chunk_rows`` at a time; after each
     the pages of on-disk arrays leave the resident set."""

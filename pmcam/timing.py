@@ -83,11 +83,12 @@ class Samples:
         at, offset = 0, 0.0
         for i, part in enumerate(parts):
             start = 1 if i else 0
-            k = len(part.t) - start
-            out.t[at:at + k] = part.t[start:] + offset
-            for name in ("position", "velocity", "acceleration", "row"):
-                getattr(out, name)[at:at + k] = getattr(part, name)[start:]
-            at += k
+            for a, b in store.chunks(start, len(part.t)):
+                j = at + a - start
+                out.t[j:j + b - a] = part.t[a:b] + offset
+                for name in ("position", "velocity", "acceleration", "row"):
+                    getattr(out, name)[j:j + b - a] = getattr(part, name)[a:b]
+            at += len(part.t) - start
             offset += part.t[-1]
         return out
 

@@ -170,3 +170,12 @@ def test_plan_progress_rises_through_the_stages_to_the_end(tmp_path):
     assert len([f for s, f in heard if s == "resolve"]) > 20 and len([f for s, f in heard if s == "read"]) > 10
     whole = [overall_progress(s, f) for s, f in heard]
     assert whole == sorted(whole) and whole[-1] <= 1.0
+
+
+def test_take_is_fancy_indexing(tmpdir_store):
+    with store.limits(memory_rows=10, chunk_rows=7):
+        long = store.empty((50, 2))
+        long[:] = np.arange(100.0).reshape(50, 2)
+        rows = np.array([0, 3, 6, 7, 20, 48, 49])
+        np.testing.assert_array_equal(store.take(long, rows), long[rows])
+        assert store.take(long, rows[:0]).shape == (0, 2)
