@@ -113,10 +113,12 @@ def sample_poses(machine: Machine, samples, resolution, times_index) -> tuple[np
     previous = machine.rest_pose
     rows = samples.row[idx]
     cutting = np.isfinite(rows)
-    if cutting.any():
-        guess = resolution.poses[np.clip(np.round(rows[cutting]).astype(int), 0, len(resolution.poses) - 1)]
-        fk = forward_kinematics(machine.geometry, samples.position[idx[cutting]], guess)
-        poses[cutting], alphas[cutting] = fk.poses, fk.alphas
+    cut = np.flatnonzero(cutting)
+    for a, b in store.chunks(0, len(cut)):         # (Newton's transients run to KB a sample)
+        at = cut[a:b]
+        guess = resolution.poses[np.clip(np.round(rows[at]).astype(int), 0, len(resolution.poses) - 1)]
+        fk = forward_kinematics(machine.geometry, samples.position[idx[at]], guess)
+        poses[at], alphas[at] = fk.poses, fk.alphas
     for j in np.flatnonzero(~cutting):
         if j > 0:
             previous = poses[j - 1]
