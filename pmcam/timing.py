@@ -381,16 +381,6 @@ def _binding_limits(machine, path, s0, sd, feed_limit, settings) -> np.ndarray:
 
 
 def _jerk_lp(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
-    """:func:`_jerk_lp_unit` in units of the largest x: HiGHS's tolerances are absolute
-    (1e-7), and a slow feed on a machine in metres makes x = s_dot^2 a few 1e-6. With
-    x = X * scale the acceleration rows scale by 1 / scale and the jerk rows (which carry
-    sqrt(x)) by 1 / scale^1.5."""
-    scale = float(np.max(xbar)) if np.max(xbar) > 0 else 1.0
-    x, d = _jerk_lp_unit(cspl, s0, xbar / scale, acc / scale, jerk / scale ** 1.5, window, overlap)
-    return x * scale, d * scale
-
-
-def _jerk_lp_unit(cspl, s0, xbar, acc, jerk, window=2000, overlap=400):
     """The jerk-limited profile x = s_dot^2 on the grid s0 (k,) below the TOPP-RA optimum
     ``xbar`` (k,), by linear programming in overlapping windows. Returns x and its slope
     dx/ds at the gridpoints, (k,) each.
