@@ -300,13 +300,12 @@ class Resolver:
         tors_ok = np.abs(wrap_angle(poses[..., 3] + poses[..., 5])) <= self.machine.torsion_max + 1e-12
         return poses, tilt_ok & tors_ok
 
-    def tau_arc(self, positions, rotations, pinned=None, chunk=8192):
+    def tau_arc(self, positions, rotations, pinned=None):
         """The torsion grid cells (an arc of the circle) that some knot may use within the
         tilt and torsion limits, whether the arc is the whole circle, and whether any
         state at all keeps those limits."""
         used = np.zeros(len(self.taus), dtype=bool)
-        for a in range(0, len(positions), chunk):
-            b = min(a + chunk, len(positions))
+        for a, b in store.chunks(0, len(positions)):
             used |= self._limited_poses(positions[a:b], rotations[a:b],
                                         None if pinned is None else pinned[a:b], self.taus)[1].any(axis=0)
         some = bool(used.any())
@@ -783,27 +782,6 @@ class KnotSummary:
                              ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")))
 
 
-class _Scores:
-    """The DP's scores (K, p, m) of a segment, float32 (the dexterities are), in memory or,
-    beyond ``chunk_knots`` knots, in a temporary memory-mapped file, so that resident memory
-    stays bounded however long the segment; read a chunk of knots at a time."""
-
-    def __init__(self, k, p, m, chunk):
-        import tempfile
-        self.chunk = chunk
-        if k <= chunk:
-            self.data = np.empty((k, p, m), dtype=np.float32)
-            self._file = None
-        else:
-            self._file = tempfile.TemporaryFile()
-            self.data = np.memmap(self._file, dtype=np.float32, mode="w+", shape=(k, p, m))
-
-    def close(self):
-        if self._file is not None:
-            del self.data
-            self._file.close()
-
-
 def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> list[SegmentKnots]:
     """Solve one segment. ``sign`` (five-axis input): keep the tool torsion on that side of
     zero if every knot can, since a positioning move cannot cross the untwisted band
@@ -825,65 +803,62 @@ def _solve_segment(res: Resolver, lo, hi, extra, alpha_ends=None, sign=0.0) -> l
     chunk = max(2, res.settings.chunk_knots)
     arc = res.tau_arc(pos, rot, pinned)
     p = len(arc[0])
-    scores = _Scores(k, p, m, chunk)
-    try:
-        parts = []
-        for a in range(0, k, chunk):
-            b = min(a + chunk, k)
-            grid = res.grid(pos[a:b], rot[a:b], None if pinned is None else pinned[a:b], arc)
-            scores.data[a:b] = grid.score
-            parts.append(KnotSummary.of(grid))
-        summary = KnotSummary.concatenate(parts)
-        # the DP's view of the scores: the torsion side kept where every knot can keep it,
-        # and only the cells nearest the pinned ends there
-        other = None
-        if sign != 0.0 and len(res.taus) > 1:
-            other = np.sign(wrap_angle(summary.taus)) == -sign
-            if not all(np.isfinite(scores.data[a:a + chunk][:, ~other]).any(axis=(1, 2)).all()
-                       for a in range(0, k, chunk)):
-                other = None
-        ends = {}
-        if alpha_ends is not None:
-            for knot, value in ((0, alpha_ends[0]), (k - 1, alpha_ends[1])):
-                cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
-                keep = np.zeros(m, dtype=bool)
-                keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
-                ends[knot] = keep
+    # the DP's scores, float32 (as the dexterities are); beyond one chunk of knots on disk
+    scores = store.empty((k, p, m), np.float32, disk=k > chunk)
+    parts = []
+    for a, b in store.chunks(0, k, chunk):
+        grid = res.grid(pos[a:b], rot[a:b], None if pinned is None else pinned[a:b], arc)
+        scores[a:b] = grid.score
+        parts.append(KnotSummary.of(grid))
+    summary = KnotSummary.concatenate(parts)
+    # the DP's view of the scores: the torsion side kept where every knot can keep it,
+    # and only the cells nearest the pinned ends there
+    other = None
+    if sign != 0.0 and len(res.taus) > 1:
+        other = np.sign(wrap_angle(summary.taus)) == -sign
+        if not all(np.isfinite(scores[a:b][:, ~other]).any(axis=(1, 2)).all()
+                   for a, b in store.chunks(0, k, chunk)):
+            other = None
+    ends = {}
+    if alpha_ends is not None:
+        for knot, value in ((0, alpha_ends[0]), (k - 1, alpha_ends[1])):
+            cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
+            keep = np.zeros(m, dtype=bool)
+            keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
+            ends[knot] = keep
 
-        def view(a, b):
-            """The DP's scores (float64) of knots a..b-1."""
-            out = scores.data[a:b].astype(np.float64)
-            if other is not None:
-                out[:, other, :] = -np.inf
-            for knot, keep in ends.items():
-                if a <= knot < b:
-                    out[knot - a][:, ~keep] = -np.inf
-            return out
-        feasible = np.concatenate([np.isfinite(view(a, min(a + chunk, k))).any(axis=(1, 2))
-                                   for a in range(0, k, chunk)])
-        alpha = np.zeros(k)
-        tau = np.zeros(k)
-        raw = (np.zeros(k), np.zeros(k))
-        # Knots no state makes feasible split the segment into islands, each solved on its
-        # own; the infeasible knots take the state nearest to feasibility (for reports).
-        jt, ia = np.unravel_index(summary.nearest, (p, m))
-        alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], summary.taus[jt[~feasible]]
-        raw[0][:], raw[1][:] = alpha, tau
-        for a, b in _runs(feasible):
-            sl = slice(a, b)
-            ia, it, weights, floor = _solve_run(res, s_k[sl], lambda u, v: view(a + u, a + v), chunk,
-                                                summary.circular_tau)
-            al = np.unwrap(res.alphas[ia])
-            ta = np.unwrap(summary.taus[it]) if len(res.taus) > 1 else np.zeros(len(ia))
-            al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
-                                weights, np.diff(s_k[sl]), floor)
-            raw[0][sl], raw[1][sl] = al, ta
-            if res.settings.smoothing_length > 0:
-                al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
-                                      al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
-            alpha[sl], tau[sl] = al, ta
-    finally:
-        scores.close()
+    def view(a, b):
+        """The DP's scores (float64) of knots a..b-1."""
+        out = scores[a:b].astype(np.float64)
+        if other is not None:
+            out[:, other, :] = -np.inf
+        for knot, keep in ends.items():
+            if a <= knot < b:
+                out[knot - a][:, ~keep] = -np.inf
+        return out
+    feasible = np.concatenate([np.isfinite(view(a, b)).any(axis=(1, 2))
+                               for a, b in store.chunks(0, k, chunk)])
+    alpha = np.zeros(k)
+    tau = np.zeros(k)
+    raw = (np.zeros(k), np.zeros(k))
+    # Knots no state makes feasible split the segment into islands, each solved on its
+    # own; the infeasible knots take the state nearest to feasibility (for reports).
+    jt, ia = np.unravel_index(summary.nearest, (p, m))
+    alpha[~feasible], tau[~feasible] = res.alphas[ia[~feasible]], summary.taus[jt[~feasible]]
+    raw[0][:], raw[1][:] = alpha, tau
+    for a, b in _runs(feasible):
+        sl = slice(a, b)
+        ia, it, weights, floor = _solve_run(res, s_k[sl], lambda u, v: view(a + u, a + v), chunk,
+                                            summary.circular_tau)
+        al = np.unwrap(res.alphas[ia])
+        ta = np.unwrap(summary.taus[it]) if len(res.taus) > 1 else np.zeros(len(ia))
+        al, ta = res.refine(pos[sl], rot[sl], None if pinned is None else pinned[sl], al, ta,
+                            weights, np.diff(s_k[sl]), floor)
+        raw[0][sl], raw[1][sl] = al, ta
+        if res.settings.smoothing_length > 0:
+            al, ta = smooth_knots(res, lo, hi, s_k[sl], pos[sl], rot[sl], None if pinned is None else pinned[sl],
+                                  al, ta, floor, res.settings.smoothing_length * res.machine.geometry.r)
+        alpha[sl], tau[sl] = al, ta
     out = []
     for alpha, tau in [(alpha, tau)] + ([raw] if res.settings.smoothing_length > 0 else []):
         if pinned is not None:

@@ -114,11 +114,12 @@ def on_disk(array: np.ndarray) -> bool:
     return isinstance(array, memoryview) and isinstance(array.obj, mmap.mmap)
 
 
-def empty(shape, dtype=float) -> np.ndarray:
-    """A new writable array, on disk when it has more than ``LIMITS.memory_rows`` rows."""
+def empty(shape, dtype=float, disk: bool | None = None) -> np.ndarray:
+    """A new writable array, on disk when it has more than ``LIMITS.memory_rows`` rows
+    (or as ``disk`` says, for arrays whose rows are large)."""
     shape = (shape,) if np.isscalar(shape) else tuple(shape)
     dtype = np.dtype(dtype)
-    if shape[0] <= LIMITS.memory_rows:
+    if not (shape[0] > LIMITS.memory_rows if disk is None else disk):
         return np.empty(shape, dtype)
     return _view(_mapped(_temporary(), int(np.prod(shape)) * dtype.itemsize), shape, dtype)
 
