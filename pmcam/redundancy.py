@@ -152,13 +152,9 @@ class PathPoses:
     def interpolate(self, s_samples: np.ndarray, s_query: np.ndarray, lo: int, hi: int):
         """Tool positions (k, 3) and rotations (k, 3, 3) at path parameters ``s_query``
         within samples lo..hi-1 (positions linearly, rotations along the geodesic)."""
-        s = s_samples[lo:hi]
-        idx = np.clip(np.searchsorted(s, s_query, side="right") - 1, 0, max(hi - lo - 2, 0))
         if hi - lo == 1:
             return self.positions[lo:hi].repeat(len(s_query), 0), self.rotations[lo:hi].repeat(len(s_query), 0)
-        span = s[idx + 1] - s[idx]
-        t = np.where(span > 0, (s_query - s[idx]) / np.where(span > 0, span, 1.0), 0.0)
-        t = np.clip(t, 0.0, 1.0)
+        idx, t = bracket(s_samples[lo:hi], s_query)
         a, b = lo + idx, lo + idx + 1
         pos = self.positions[a] + t[:, None] * (self.positions[b] - self.positions[a])
         if self.five_axis:
@@ -182,6 +178,17 @@ class PathPoses:
         tool[:, :3, 3] = positions
         tool[:, 3, 3] = 1.0
         return transforms_to_poses(self.machine.tool_poses_to_platform(tool))
+
+
+def bracket(s, query):
+    """For path parameters ``query`` (k,) along non-decreasing samples s (n,): the index
+    j (k,) of the sample interval each falls in (0 <= j <= n - 2; 0 when n < 2) and the
+    share t (k,) of the way through it, clipped to 0..1 (0 on an empty interval)."""
+    j = np.clip(np.searchsorted(s, query, side="right") - 1, 0, max(len(s) - 2, 0))
+    if len(s) < 2:
+        return j, np.zeros(len(query))
+    span = s[j + 1] - s[j]
+    return j, np.clip(np.where(span > 0, (query - s[j]) / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
 
 
 def _geodesic_axes_frames(ra, rb, t):
@@ -739,12 +746,9 @@ def _interp_pinned(res: Resolver, lo, hi, s_knots):
     pins = res.path.pinned[lo:hi]
     if all(np.isnan(pins[a:b]).all() for a, b in store.chunks(0, hi - lo)):
         return np.full(len(s_knots), np.nan)
-    s = res.s[lo:hi]
-    idx = np.clip(np.searchsorted(s, s_knots, side="right") - 1, 0, max(len(s) - 2, 0))
-    nxt = np.minimum(idx + 1, len(s) - 1)
-    span = s[nxt] - s[idx]
-    t = np.where(span > 0, (s_knots - s[idx]) / np.where(span > 0, span, 1), 0)
-    return pins[idx] + np.clip(t, 0, 1) * (pins[nxt] - pins[idx])     # NaN where either is free
+    idx, t = bracket(res.s[lo:hi], s_knots)
+    nxt = np.minimum(idx + 1, hi - lo - 1)
+    return pins[idx] + t * (pins[nxt] - pins[idx])     # NaN where either is free
 
 
 @dataclass

@@ -47,7 +47,7 @@ from .errors import RefusedError
 from .frames import interpolate_pose, poses_to_transforms, transforms_to_poses
 from .kinematics import forward_kinematics, inverse_kinematics
 from .machine import ACTUATOR_NAMES, Machine
-from .redundancy import Resolution, Resolver, ResolutionSettings, resolve
+from .redundancy import Resolution, Resolver, ResolutionSettings, bracket, resolve
 from .toolpath import Toolpath
 
 
@@ -968,7 +968,8 @@ def _time_cut(machine, toolpath, resolver, resolution, lo, hi, settings):
         poses = np.concatenate([poses, mid_poses])[order]
         alpha = np.concatenate([alpha, mid_alpha])[order]
         tau = np.concatenate([tau, mid_tau])[order]
-        rows = np.concatenate([rows, lo + _fractional_rows(s_all, mid_s)])[order]
+        j, frac = bracket(s_all, mid_s)                  # the fractional rows of the midpoints
+        rows = np.concatenate([rows, lo + (j + frac)])[order]
         feed = np.concatenate([feed, feed[bad + 1]])[order]
         added += len(bad)
     sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
@@ -989,16 +990,6 @@ def _slowest_feed(toolpath, lo, hi, keep, settings, machine):
         feed = _feed_per_second(toolpath, a, b, settings, machine)
         out[first:last] = np.minimum(out[first:last], np.minimum.reduceat(feed, clipped))
     return out
-
-
-def _fractional_rows(s, query):
-    """Fractional sample index of path parameters ``query`` along samples s (as np.interp
-    of the indices, without making them)."""
-    j = np.clip(np.searchsorted(s, query, side="right") - 1, 0, max(len(s) - 2, 0))
-    if len(s) < 2:
-        return np.zeros(len(query))
-    span = s[j + 1] - s[j]
-    return j + np.clip(np.where(span > 0, (query - s[j]) / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
 
 
 def _tcp_deviation(machine, s, q, programmed_mid, poses):
