@@ -265,22 +265,20 @@ def _time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSet
                                                                          settings.rate)
             if ratios.max() <= 1.0:
                 break
-    row = store.empty(len(s_t))
-    for a, b in store.chunks(0, len(s_t)):
-        row[a:b] = np.interp(s_t[a:b], s0, rows)
-    samples = Samples(t, position, velocity, acceleration, row)
-    duration = float(t[-1])
-    # what the executed trajectory does: TCP speed against the commanded feed
+    # the samples' rows, and what the executed trajectory does: TCP speed against the feed
     grid_rows = np.asarray(rows, dtype=float)
+    row = store.empty(len(s_t))
     at_feed, slow = 0, []
     for a, b in store.chunks(0, len(s_t)):
+        row[a:b] = np.interp(s_t[a:b], s0, grid_rows)
         speed = path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
         k = np.clip(np.searchsorted(s0, s_t[a:b], side="left"), 1, len(s0) - 1)
         fed = feed_limit[k] < 1e11
         fast = fed & (speed >= 0.99 * feed_limit[k])
         at_feed += int(fast.sum())
         slow.append(np.floor(np.interp(s_t[a:b][~fast & fed], s0, grid_rows) + 1e-9).astype(int))
-    return _Timed(samples, optimum, duration, s0, sd, grid_rows, binding,
+    samples = Samples(t, position, velocity, acceleration, row)
+    return _Timed(samples, optimum, float(t[-1]), s0, sd, grid_rows, binding,
                   at_feed / len(s_t) if len(s_t) else 1.0, np.unique(np.concatenate(slow or [np.zeros(0, int)])))
 
 
