@@ -117,13 +117,11 @@ class PathPoses:
         self.five_axis = toolpath.five_axis
         self.positions = toolpath.positions
         n = len(toolpath)
-        self.rotations = store.empty((n, 3, 3))
-        for a, b in store.chunks(0, n):
-            if self.five_axis:
-                self.rotations[a:b] = untwisted_frames(toolpath.axes[a:b])
-            else:
-                e = toolpath.euler[a:b]
-                self.rotations[a:b] = zyz_to_matrix(e[:, 0], e[:, 1], e[:, 2])
+        if self.five_axis:
+            self.rotations = store.computed((n, 3, 3), lambda a, b: untwisted_frames(toolpath.axes[a:b]))
+        else:
+            e = toolpath.euler
+            self.rotations = store.computed((n, 3, 3), lambda a, b: zyz_to_matrix(e[a:b, 0], e[a:b, 1], e[a:b, 2]))
         self.pinned = None
         if self.five_axis:
             self.pinned = (toolpath.torsion if toolpath.torsion is not None else store.full(n, np.nan))

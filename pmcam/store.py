@@ -124,11 +124,17 @@ def empty(shape, dtype=float, disk: bool | None = None) -> np.ndarray:
     return _view(_mapped(_temporary(), int(np.prod(shape)) * dtype.itemsize), shape, dtype)
 
 
-def full(shape, value, dtype=float) -> np.ndarray:
+def computed(shape, rows, dtype=float) -> np.ndarray:
+    """A new array (as :func:`empty`) whose rows a..b-1 are ``rows(a, b)``, computed a
+    chunk at a time."""
     out = empty(shape, dtype)
     for a, b in chunks(0, len(out)):
-        out[a:b] = value
+        out[a:b] = rows(a, b)
     return out
+
+
+def full(shape, value, dtype=float) -> np.ndarray:
+    return computed(shape, lambda a, b: value, dtype)
 
 
 def take(array: np.ndarray, rows: np.ndarray) -> np.ndarray:

@@ -139,21 +139,14 @@ class _Rows:
 _DTYPES = {"d": np.float64, "b": np.int8, "q": np.int64}
 
 
-def _stacked(columns: dict, names, transform=None) -> np.ndarray:
+def _stacked(columns: dict, names, transform=lambda v: v) -> np.ndarray:
     """(n, len(names)) array of the named columns, ``transform`` applied a chunk at a time."""
-    n = len(columns[names[0]])
-    out = store.empty((n, len(names)))
-    for a, b in store.chunks(0, n):
-        block = np.column_stack([columns[c][a:b] for c in names])
-        out[a:b] = transform(block) if transform else block
-    return out
+    return store.computed((len(columns[names[0]]), len(names)),
+                          lambda a, b: transform(np.column_stack([columns[c][a:b] for c in names])))
 
 
 def _converted(values: np.ndarray, transform, dtype=float) -> np.ndarray:
-    out = store.empty(values.shape, dtype)
-    for a, b in store.chunks(0, len(values)):
-        out[a:b] = transform(values[a:b])
-    return out
+    return store.computed(values.shape, lambda a, b: transform(values[a:b]), dtype)
 
 
 def _unit_rows(v):
