@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pmcam.machine import load_machine
+from pmcam.rest import load_machine
 from pmcam.toolpath import read_toolpath
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -12,7 +12,7 @@ import numpy as np
 
 from pmcam.dexterity import dexterity_indices, reference_indices
 from pmcam.kinematics import platform_geometry
-from pmcam.machine import load_machine
+from pmcam.rest import load_machine
 
 
 def poses(n, seed=0):

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pmcam.machine import load_machine
-from pmcam.redundancy import resolve
+from pmcam.rest import load_machine
+from pmcam.resolve import resolve
 from pmcam.report import check_report
 from pmcam.toolpath import read_toolpath
 
@@ -45,7 +45,7 @@ def main():
         t0 = time.perf_counter()
         res = resolve(machine, tp)
         t1 = time.perf_counter()
-        report = check_report(machine, tp, res.resolver, res)
+        report = check_report(machine, tp, res.infeasible)
         t2 = time.perf_counter()
         print(f"{name} resampled to {n} poses: resolve (with baselines) {t1 - t0:.2f} s, "
               f"check report {t2 - t1:.2f} s, total {t2 - t0:.2f} s; "

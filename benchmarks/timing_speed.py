@@ -9,8 +9,8 @@ import sys
 import time
 from pathlib import Path
 
-from pmcam.machine import load_machine
-from pmcam.redundancy import resolve
+from pmcam.rest import load_machine
+from pmcam.resolve import resolve
 from pmcam.timing import time_plan
 from pmcam.toolpath import read_toolpath
 

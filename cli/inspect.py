@@ -43,7 +43,7 @@ def command(log, topic, csv_path, plot_path, machine):
     if topic:
         if topic not in contents.topics:
             raise InputError(f"{log}: no topic {topic} (topics: {', '.join(sorted(contents.topics))})")
-        from pmcam.report import atomic_output
+        from pmcam.io import atomic_output
         rows = [dict(flatten(m), log_time_s=(t - contents.start_ns) / 1e9) for t, m in iter_messages(log, topic)]
         columns = ["log_time_s"] + [k for k in rows[0] if k != "log_time_s"] if rows else ["log_time_s"]
         with atomic_output(csv_path) as handle:
@@ -52,6 +52,6 @@ def command(log, topic, csv_path, plot_path, machine):
                 handle.write(",".join("" if r.get(c) is None else str(r.get(c)) for c in columns) + "\n")
         click.echo(f"wrote {len(rows)} rows of {topic} to {csv_path}")
     if plot_path:
-        from pmcam.machine import load_machine
         from pmcam.plots import plan_plot_from_log
+        from pmcam.rest import load_machine
         plan_plot_from_log(log, load_machine(machine or meta.get("machine", "seed")), plot_path)

@@ -12,8 +12,7 @@ import click
 from pmcam import __version__
 
 COMMANDS = {"batch": "pmcam_cli.batch", "check": "pmcam_cli.check", "inspect": "pmcam_cli.inspect",
-            "plan": "pmcam_cli.plan",
-            "workspace": "pmcam_cli.workspace"}
+            "plan": "pmcam_cli.plan", "workspace": "pmcam_cli.workspace"}
 
 
 class LazyGroup(click.Group):
@@ -34,32 +33,28 @@ class LazyGroup(click.Group):
         return importlib.import_module(COMMANDS[name]).command
 
     def invoke(self, ctx):
-        from pmcam.errors import InputError, PmcamError, RefusedError
+        from pmcam.errors import PmcamError
         try:
             return super().invoke(ctx)
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
-        except InputError as exc:
-            if ctx.obj and ctx.obj.get("debug"):
-                raise
-            click.echo(f"pmcam: error: {exc}", err=True)
-            ctx.exit(2)
-        except RefusedError as exc:
-            if ctx.obj and ctx.obj.get("debug"):
-                raise
-            click.echo(f"pmcam: refused: {exc}", err=True)
-            ctx.exit(1)
-        except PmcamError as exc:
-            if ctx.obj and ctx.obj.get("debug"):
-                raise
-            click.echo(f"pmcam: error: {exc}", err=True)
-            ctx.exit(1)
         except Exception as exc:  # noqa: BLE001 - no traceback reaches a user without --debug
             if ctx.obj and ctx.obj.get("debug"):
                 raise
-            click.echo(f"pmcam: internal error: {type(exc).__name__}: {exc} "
-                       "(run with --debug for the traceback)", err=True)
-            ctx.exit(3)
+            status, word = exit_status(exc)
+            text = f"{exc}" if isinstance(exc, PmcamError) else (
+                f"{type(exc).__name__}: {exc} (run with --debug for the traceback)")
+            click.echo(f"pmcam: {word}: {text}", err=True)
+            ctx.exit(status)
+
+
+def exit_status(exc: BaseException) -> tuple[int, str]:
+    """The exit status and the word the message starts with for an exception: the first
+    entry of EXIT_STATUS whose class it is an instance of."""
+    from pmcam.errors import InputError, PmcamError, RefusedError
+    table = ((InputError, 2, "error"), (RefusedError, 1, "refused"), (PmcamError, 1, "error"),
+             (Exception, 3, "internal error"))
+    return next((status, word) for cls, status, word in table if isinstance(exc, cls))
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -1,8 +1,17 @@
-"""Options shared by several commands, in one place."""
+"""Options shared by several commands, in one place. Their defaults come from the
+library's settings dataclasses (one source of truth); the builders turn a command's
+keyword arguments into those settings."""
+
+import dataclasses
 
 import click
 
 LENGTH_UNITS = ("mm", "cm", "dm", "m", "in")
+
+
+def default(cls, name: str):
+    """The default of field ``name`` of the dataclass ``cls``."""
+    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
 
 
 def _parse_offset(ctx, param, value):
@@ -30,15 +39,58 @@ units_option = click.option(
 toolpath_argument = click.argument("toolpath", type=click.Path(dir_okay=False))
 
 
+def input_options(f):
+    """The machine, the work offset and the toolpath's unit."""
+    return machine_option(work_offset_option(units_option(f)))
+
+
 def resolution_options(f):
-    """Options of the redundancy resolution (see pmcam.redundancy)."""
-    from pmcam.dexterity import DEXTERITY_MEASURES
-    f = click.option("--objective", type=click.Choice(DEXTERITY_MEASURES), default="min_kappa",
+    """Options of the redundancy resolution (see pmcam.resolve)."""
+    from pmcam.resolve import OBJECTIVES, ResolutionSettings as R
+    f = click.option("--objective", type=click.Choice(OBJECTIVES), default=default(R, "objective"),
                      show_default=True, help="Dexterity measure to maximise along the path.")(f)
-    f = click.option("--smoothness", type=click.FloatRange(min=0), default=1.0, show_default=True,
-                     help="Weight lambda / r^2 of the (d alpha/ds)^2 penalty.")(f)
-    f = click.option("--torsion-weight", type=click.FloatRange(min=0), default=1.0, show_default=True,
-                     help="Weight mu of (d tau/ds)^2 relative to (d alpha/ds)^2.")(f)
-    f = click.option("--dexterity-floor", type=click.FloatRange(0, 1), default=0.9, show_default=True,
-                     help="Keep at least this share of the best achievable minimum dexterity.")(f)
+    f = click.option("--smoothness", type=click.FloatRange(min=0), default=default(R, "smoothness"),
+                     show_default=True, help="Weight lambda / r^2 of the (d alpha/ds)^2 penalty.")(f)
+    f = click.option("--torsion-weight", type=click.FloatRange(min=0), default=default(R, "torsion_weight"),
+                     show_default=True, help="Weight mu of (d tau/ds)^2 relative to (d alpha/ds)^2.")(f)
+    f = click.option("--dexterity-floor", type=click.FloatRange(0, 1), default=default(R, "dexterity_floor"),
+                     show_default=True, help="Keep at least this share of the best achievable minimum dexterity.")(f)
     return f
+
+
+def timing_options(f):
+    """Options of the time parameterisation and the log (see pmcam.timing, pmcam.log)."""
+    from pmcam.log import LogSettings as L
+    from pmcam.timing import TimingSettings as T
+    f = click.option("--feed", type=click.FloatRange(min=0, min_open=True), default=default(T, "feed"),
+                     help="Feed, length units per minute (default: the file's feed column, else the machine's).")(f)
+    f = click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=default(T, "tolerance"),
+                     show_default=True, help="Largest TCP deviation from the programmed path, length unit.")(f)
+    f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
+                     show_default=True, help="Output samples per second.")(f)
+    f = click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=default(L, "log_rate"),
+                     show_default=True, help="Actuator states, frames and metrics logged per second.")(f)
+    return f
+
+
+def inputs_from(kw: dict):
+    """InputOptions from (and taken out of) a command's keyword arguments."""
+    from pmcam.inputs import InputOptions
+    return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"))
+
+
+def resolution_from(kw: dict):
+    from pmcam.resolve import ResolutionSettings
+    return ResolutionSettings(objective=kw.pop("objective"), smoothness=kw.pop("smoothness"),
+                              torsion_weight=kw.pop("torsion_weight"), dexterity_floor=kw.pop("dexterity_floor"))
+
+
+def plan_options_from(kw: dict, **outputs):
+    """PlanOptions from a command's keyword arguments (inputs, resolution and timing
+    options) and the given output paths and command line."""
+    from pmcam.log import LogSettings
+    from pmcam.plan import PlanOptions
+    from pmcam.timing import TimingSettings
+    return PlanOptions(inputs=inputs_from(kw), resolution=resolution_from(kw),
+                       timing=TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"), rate=kw.pop("rate")),
+                       logging=LogSettings(log_rate=kw.pop("log_rate")), **outputs)

@@ -1,6 +1,5 @@
 """``pmcam workspace``: the paper's workspace and dexterity analysis of a machine."""
 
-import sys
 from pathlib import Path
 
 import click
@@ -44,9 +43,9 @@ def command(ctx, machine, x, y, z, azimuth, tilt, torsion, alpha_step, map_z, ou
     heights (Figure 3) and the feasible workspace in 3D (Figure 4)."""
     import numpy as np
 
-    from pmcam.machine import load_machine
+    from pmcam.io import write_csv, write_json
     from pmcam.plots import dexterity_maps, workspace_3d
-    from pmcam.report import write_csv, write_json
+    from pmcam.rest import load_machine
     from pmcam.workspace import PoseGrid, analyse, axis_values, dexterity_map
 
     if abs(360 / alpha_step - round(360 / alpha_step)) > 1e-9:
@@ -59,16 +58,10 @@ def command(ctx, machine, x, y, z, azimuth, tilt, torsion, alpha_step, map_z, ou
     grid = replace(grid, alpha_step_deg=alpha_step, **overrides)
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
-    quiet = (ctx.obj or {}).get("quiet") or not sys.stderr.isatty()
+    from .progress import progress_bar
     total = grid.positions().shape[0] * grid.orientations().shape[0]
-    with click.progressbar(length=total, label="workspace", file=sys.stderr,
-                           hidden=quiet) as bar:
-        done = [0]
-
-        def progress(n, _total):
-            bar.update(n - done[0])
-            done[0] = n
-        result = analyse(m, grid, progress)
+    with progress_bar(ctx, "workspace", total) as update:
+        result = analyse(m, grid, lambda n, _total: update(n))
     summary = result.summary()
     heights = list(map_z) or [2.0 * m.geometry.c / 2.0, 2.2 * m.geometry.c / 2.0]
     maps = [dexterity_map(m, grid, h) for h in heights]

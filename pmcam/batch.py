@@ -90,7 +90,7 @@ def write_summary(path, rows: list[dict]) -> None:
     import csv
     import io
 
-    from .report import atomic_output
+    from .io import atomic_output
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=SUMMARY_COLUMNS)
     writer.writeheader()

@@ -29,9 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dexterity import Dexterity, dexterity_indices
-from .errors import MachineFileError
 from .frames import torsion
-from .kinematics import inverse_kinematics
+from .kinematics import inverse_kinematics, jacobian_theta_diagonal, platform_geometry
 from .machine import ACTUATOR_NAMES, Machine
 
 
@@ -183,12 +182,10 @@ def alpha_free_values(machine: Machine, poses, platform=None) -> np.ndarray:
     g = machine.geometry
     poses = np.asarray(poses, dtype=float)
     if platform is None:
-        from .kinematics import platform_geometry
         platform = platform_geometry(g, poses)
     fixed = platform.fixed_actuators
     links = platform.fixed_links
     z_axis = platform.rotation[:, :, 2]
-    from .kinematics import jacobian_theta_diagonal
     d = jacobian_theta_diagonal(platform)
     real = platform.real
     with np.errstate(invalid="ignore"):
@@ -250,23 +247,7 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
     return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex)
 
 
-def check_rest_configuration(machine: Machine) -> None:
-    """Raise :class:`MachineFileError` naming ``rest.pose`` unless the rest configuration
-    satisfies every constraint."""
-    result = evaluate_constraints(machine, machine.rest_pose[None, :], [machine.rest_alpha])
-    if bool(result.feasible[0, 0]):
-        return
-    details = "; ".join(
-        f"{v['constraint']} = {_fmt(v['value'])} (limit {v['limit']:g})"
-        for v in result.violations(0, 0)[:4])
-    raise MachineFileError(machine.source, "rest.pose",
-                           f"the rest configuration is outside the workspace: {details}")
-
-
 def _degrees(angle: float) -> float:
     """Degrees of a limit read from a file in degrees, without the rad round trip's 1e-14."""
     return round(math.degrees(angle), 10)
 
-
-def _fmt(value) -> str:
-    return "undefined" if value is None else f"{value:.4g}"

@@ -312,12 +312,18 @@ def forward_kinematics(geometry: Geometry, actuators, initial_poses, *,
         angle = np.linalg.norm(step[:, 3:], axis=1)
         axis = step[:, 3:] / np.maximum(angle, 1e-300)[:, None]
         rotation[idx] = rotation_about_axis(axis, angle) @ rotation[idx]
-    # Re-orthonormalise (accumulated rounding) and judge the branch.
+    return _judged(geometry, actuators, rotation, position, singular, iterations, max(tolerance, 1e-14) * scale * 10)
+
+
+def _judged(geometry: Geometry, actuators, rotation, position, singular, iterations, tolerance) -> ForwardSolution:
+    """Newton's end state re-orthonormalised (accumulated rounding), its residual judged
+    against ``tolerance`` (length^2) and its assembly branch checked."""
+    n = len(actuators)
     u, _, vt = np.linalg.svd(rotation)
     rotation = u @ vt
     r, links, _ = constraint_residuals(geometry, rotation, position, actuators)
     residual = np.max(np.abs(r), axis=1)
-    converged = residual <= max(tolerance, 1e-14) * scale * 10
+    converged = residual <= tolerance
     reason = np.full(n, "", dtype=object)
     reason[~converged] = "no convergence: the actuator values admit no pose near the start"
     branch = (links[:, PUS, 2].min(axis=1) < 0) | (position[:, 2] < 0)

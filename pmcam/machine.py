@@ -77,7 +77,8 @@ class Singularity:
 
 @dataclass(frozen=True)
 class Machine:
-    """A whole machine; build it with :func:`load_machine` or :meth:`Machine.from_toml`."""
+    """A whole machine; parse it with :func:`read_machine` or :meth:`Machine.from_toml`, load it for
+    use with :func:`pmcam.rest.load_machine`."""
     name: str
     length_unit: str
     geometry: Geometry
@@ -95,28 +96,25 @@ class Machine:
     settings: dict = field(default_factory=dict, repr=False)   # the merged TOML tree
 
     @classmethod
-    def from_toml(cls, path: str | os.PathLike, *, check_rest: bool = True) -> "Machine":
-        """Load a machine file, inheriting every key it leaves out from ``seed``."""
+    def from_toml(cls, path: str | os.PathLike) -> "Machine":
+        """Parse a machine file, inheriting every key it leaves out from ``seed``. Pure: the
+        rest configuration is checked where a machine is loaded for use
+        (:func:`pmcam.rest.load_machine`)."""
         path = Path(path)
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
             raise MachineFileError(path, "", f"cannot read machine file: {exc.strerror}") from None
-        return cls.from_toml_text(text, source=str(path), check_rest=check_rest)
+        return cls.from_toml_text(text, source=str(path))
 
     @classmethod
-    def from_toml_text(cls, text: str, *, source: str = "<string>",
-                       check_rest: bool = True) -> "Machine":
+    def from_toml_text(cls, text: str, *, source: str = "<string>") -> "Machine":
+        """Parse a machine file's text (as :meth:`from_toml`)."""
         try:
             tree = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
-        merged = _merge(_seed_tree(), tree, source, prefix="")
-        machine = _build(merged, source)
-        if check_rest:
-            from .constraints import check_rest_configuration
-            check_rest_configuration(machine)
-        return machine
+        return _build(_merge(_seed_tree(), tree, source, prefix=""), source)
 
     def with_work_offset(self, origin) -> "Machine":
         """A copy whose workpiece frame origin is ``origin`` (3,), base frame, length unit."""
@@ -147,20 +145,20 @@ class Machine:
 BUNDLED = ("seed", "seed-dm")
 
 
-def load_machine(name_or_path: str | os.PathLike | None = None, *,
-                 check_rest: bool = True) -> Machine:
-    """A bundled machine by name (``seed``, ``seed-dm``) or a machine file by path."""
+def read_machine(name_or_path: str | os.PathLike | None = None) -> Machine:
+    """Parse a bundled machine by name (``seed``, ``seed-dm``) or a machine file by path
+    (pure; :func:`pmcam.rest.load_machine` loads one for use)."""
     if name_or_path is None:
         name_or_path = "seed"
     name = str(name_or_path)
     if name in BUNDLED:
         text = resources.files("pmcam").joinpath("machines", f"{name}.toml").read_text("utf-8")
-        return Machine.from_toml_text(text, source=name, check_rest=check_rest)
+        return Machine.from_toml_text(text, source=name)
     path = Path(name)
     if not path.exists():
         raise MachineFileError(path, "", "no such machine file (bundled machines: "
                                + ", ".join(BUNDLED) + ")")
-    return Machine.from_toml(path, check_rest=check_rest)
+    return Machine.from_toml(path)
 
 
 # --- parsing --------------------------------------------------------------------
@@ -235,14 +233,7 @@ def _angle(tree, key, source, *, low=0.0, high=180.0) -> float:
     return math.radians(value)
 
 
-def _build(tree: dict, source: str) -> Machine:
-    name = tree["name"]
-    if not isinstance(name, str) or not name:
-        raise MachineFileError(source, "name", f"expected a non-empty string, got {name!r}")
-    unit = tree["length_unit"]
-    if unit not in LENGTH_UNITS_M:
-        raise MachineFileError(source, "length_unit",
-                               f"expected one of {', '.join(LENGTH_UNITS_M)}, got {unit!r}")
+def _geometry(tree: dict, source: str) -> Geometry:
     geometry = Geometry(**{k: _number(tree, f"geometry.{k}", source, positive=True)
                            for k in ("R", "r", "a", "b", "c")})
     if geometry.a <= geometry.R - geometry.r:
@@ -254,7 +245,10 @@ def _build(tree: dict, source: str) -> Machine:
         raise MachineFileError(source, "geometry.c",
                                f"link too short to reach: c = {geometry.c:g} must exceed b = "
                                f"{geometry.b:g} to hold the platform above the base")
+    return geometry
 
+
+def _actuators(tree: dict, source: str) -> Actuators:
     limits = {k: _vector(tree, f"actuators.{k}", source, N_ACTUATORS,
                          positive=k not in ("stroke_min", "stroke_max"))
               for k in ("stroke_min", "stroke_max", "velocity_max", "acceleration_max", "jerk_max")}
@@ -268,7 +262,10 @@ def _build(tree: dict, source: str) -> Machine:
         if limits["stroke_min"][i] < 0:
             raise MachineFileError(source, f"actuators.stroke_min[{i}]",
                                    f"a strut length cannot be negative, got {limits['stroke_min'][i]:g}")
+    return Actuators(**limits)
 
+
+def _singularity(tree: dict, source: str) -> Singularity:
     singularity = Singularity(**{
         k: _number(tree, f"singularity.{k}", source, nonnegative=True)
         for k in ("det_jtheta5_min", "sigma_min_jtheta_min", "sigma_min_ja_min",
@@ -277,19 +274,34 @@ def _build(tree: dict, source: str) -> Machine:
         if getattr(singularity, k) > 1:
             raise MachineFileError(source, f"singularity.{k}",
                                    f"an inverse condition number is at most 1, got {getattr(singularity, k):g}")
+    return singularity
 
-    tool = poses_to_transforms(np.concatenate([
-        _vector(tree, "tool.tcp_offset", source, 3),
-        np.radians(_vector(tree, "tool.zyz_deg", source, 3))]))
-    workpiece = poses_to_transforms(np.concatenate([
-        _vector(tree, "workpiece.origin", source, 3),
-        np.radians(_vector(tree, "workpiece.zyz_deg", source, 3))]))
+
+def _frame(tree: dict, section: str, position_key: str, source: str) -> np.ndarray:
+    """A (4, 4) frame from a section's position (3,) and ``zyz_deg`` (3,) keys."""
+    return poses_to_transforms(np.concatenate([
+        _vector(tree, f"{section}.{position_key}", source, 3),
+        np.radians(_vector(tree, f"{section}.zyz_deg", source, 3))]))
+
+
+def _build(tree: dict, source: str) -> Machine:
+    name = tree["name"]
+    if not isinstance(name, str) or not name:
+        raise MachineFileError(source, "name", f"expected a non-empty string, got {name!r}")
+    unit = tree["length_unit"]
+    if unit not in LENGTH_UNITS_M:
+        raise MachineFileError(source, "length_unit",
+                               f"expected one of {', '.join(LENGTH_UNITS_M)}, got {unit!r}")
+    geometry = _geometry(tree, source)
+    actuators = _actuators(tree, source)
+    singularity = _singularity(tree, source)
+    tool = _frame(tree, "tool", "tcp_offset", source)
+    workpiece = _frame(tree, "workpiece", "origin", source)
     rest = _vector(tree, "rest.pose", source, 6).copy()
     rest[3:] = np.radians(rest[3:])
     rest.setflags(write=False)
-
     return Machine(
-        name=name, length_unit=unit, geometry=geometry, actuators=Actuators(**limits),
+        name=name, length_unit=unit, geometry=geometry, actuators=actuators,
         passive_max_angle=_angle(tree, "passive_joints.max_angle_deg", source),
         singularity=singularity,
         tilt_max=_angle(tree, "orientation.tilt_max_deg", source),

@@ -7,30 +7,27 @@ writes its JSON report (if asked for) and no log.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import store
 from .errors import RefusedError
-from .machine import load_machine
-from .redundancy import ResolutionSettings, resolve
-from .report import plan_report, timing_report, write_json, write_setpoints
-from .toolpath import read_toolpath
+from .inputs import InputOptions
+from .io import write_json
+from .log import LogSettings, write_plan_log
+from .report import plan_report, timing_report, write_setpoints
+from .resolve import ResolutionSettings, resolve
+from .timing import TimingSettings, time_plan
 
 
 @dataclass
 class PlanOptions:
-    machine: str = "seed"
-    work_offset: list | None = None
-    units: str | None = None
-    objective: str = "min_kappa"
-    smoothness: float = 1.0
-    torsion_weight: float = 1.0
-    dexterity_floor: float = 0.9
-    feed: float | None = None
-    tolerance: float = 0.001
-    rate: float = 1000.0
-    log_rate: float = 20.0
+    """Everything a plan takes: its inputs, the settings of each stage (which hold the
+    defaults), the files to write and the command line for the log."""
+    inputs: InputOptions = field(default_factory=InputOptions)
+    resolution: ResolutionSettings = field(default_factory=ResolutionSettings)
+    timing: TimingSettings = field(default_factory=TimingSettings)
+    logging: LogSettings = field(default_factory=LogSettings)
     log: str | None = None            # default: the toolpath's name with .mcap, in the current directory
     json: str | None = None
     map: str | None = None
@@ -38,9 +35,12 @@ class PlanOptions:
     plot: str | None = None
     command: str = "pmcam plan"
 
-    def resolution_settings(self) -> ResolutionSettings:
-        return ResolutionSettings(objective=self.objective, smoothness=self.smoothness,
-                                  torsion_weight=self.torsion_weight, dexterity_floor=self.dexterity_floor)
+    def record(self) -> dict:
+        """The settings as the log's metadata keeps them (the options a user sets)."""
+        r, t = self.resolution, self.timing
+        return {**self.inputs.record(), "objective": r.objective, "smoothness": r.smoothness,
+                "torsion_weight": r.torsion_weight, "dexterity_floor": r.dexterity_floor, "feed": t.feed,
+                "tolerance": t.tolerance, "rate": t.rate, "log_rate": self.logging.log_rate}
 
 
 @dataclass
@@ -52,14 +52,6 @@ class PlanOutcome:
     machine: object = None
     toolpath: object = None
     warnings: list = field(default_factory=list)
-
-
-def load_inputs(toolpath_path, options: PlanOptions, progress=None):
-    """The machine (with the work offset applied) and the toolpath, or an InputError."""
-    machine = load_machine(options.machine)
-    if options.work_offset is not None:
-        machine = machine.with_work_offset(options.work_offset)
-    return machine, read_toolpath(toolpath_path, machine, options.units, progress)
 
 
 STAGES = ("read", "resolve", "time", "log")
@@ -86,8 +78,8 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
         store.release()          # the pages of one stage's long arrays leave the resident set
         hear(name, 0.0)
         return lambda fraction: hear(name, fraction)
-    machine, toolpath = load_inputs(toolpath_path, options, stage("read"))
-    resolution = resolve(machine, toolpath, options.resolution_settings(), progress=stage("resolve"))
+    machine, toolpath = options.inputs.load(toolpath_path, stage("read"))
+    resolution = resolve(machine, toolpath, options.resolution, progress=stage("resolve"))
     report = plan_report(machine, toolpath, resolution)
     outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
                           warnings=list(toolpath.warnings))
@@ -101,12 +93,9 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
                           + (f" ({alone} of them are feasible alone, but no continuous choice reaches them)"
                              if alone else "") + "; nothing was planned")
         return _finish(outcome, options)
-    from .timing import TimingSettings, time_plan
     timed = stage("time")
     try:
-        timing = time_plan(machine, toolpath, resolution,
-                           TimingSettings(feed=options.feed, tolerance=options.tolerance, rate=options.rate),
-                           progress=timed)
+        timing = time_plan(machine, toolpath, resolution, options.timing, progress=timed)
     except RefusedError as exc:
         outcome.status, outcome.reason = "refused", str(exc)
         report["timing_refused"] = str(exc)
@@ -115,14 +104,11 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     outcome.warnings += list(timing.warnings)
     if options.setpoints:
         write_setpoints(options.setpoints, timing.samples)
-    from .log import LogSettings, write_plan_log
     stage("log")
     log_path = Path(options.log) if options.log else Path(Path(toolpath_path).stem + ".mcap")
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
-                            settings={k: v for k, v in asdict(options).items()
-                                      if k not in ("log", "json", "map", "setpoints", "plot", "command")},
-                            toolpath_file=toolpath_path, warnings=outcome.warnings,
-                            log=LogSettings(log_rate=options.log_rate))
+                            settings=options.record(), toolpath_file=toolpath_path,
+                            warnings=outcome.warnings, log=options.logging)
     report["log"] = {"path": str(log_path), "messages": counts}
     if options.plot:
         from .plots import plan_plot_from_log

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .report import atomic_output
+from .io import atomic_output
 
 
 def _pyplot():

@@ -1,60 +1,21 @@
-"""Check and plan reports: JSON-ready dictionaries, text tables, atomic file output.
+"""Check and plan reports: JSON-ready dictionaries built from results; no solver is
+called here and nothing is formatted for a terminal (that is :mod:`pmcam_cli.format`).
 
 Angles in reports are degrees; lengths in the machine unit; rows are 1-based data rows of
-the toolpath and ``line`` the file line. Files are written to a temporary name in the
-same directory and renamed only when complete, so a failed run never leaves a partial
-file under the final name.
+the toolpath and ``line`` the file line.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
-from contextlib import contextmanager
-from pathlib import Path
 
 import numpy as np
 
-from . import store
-from .frames import wrap_angle
+from .frames import torsion, wrap_angle
+from .io import write_csv
 from .machine import Machine
-from .redundancy import Resolution, Resolver, RowReport, search_rows
+from .resolve.results import Resolution, RowReport
 from .toolpath import Toolpath
-
-
-@contextmanager
-def atomic_output(path: str | os.PathLike, mode: str = "w"):
-    """Open a temporary file beside ``path``; rename it to ``path`` only on success."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, mode) as handle:
-            yield handle
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def write_csv(path, header: list[str], columns: list[np.ndarray], formats: list[str] | None = None) -> None:
-    """Columns (each (n,)) as CSV with a header row, written atomically, a chunk of rows
-    at a time (the setpoints of a long job are millions of rows)."""
-    formats = formats or ["%.10g"] * len(columns)
-    with atomic_output(path) as handle:
-        handle.write(",".join(header) + "\n")
-        for a, b in store.chunks(0, len(columns[0])):
-            np.savetxt(handle, np.column_stack([c[a:b] for c in columns]), delimiter=",", fmt=formats)
-
-
-def write_json(path, data) -> None:
-    with atomic_output(path) as handle:
-        json.dump(data, handle, indent=2, allow_nan=False)
-        handle.write("\n")
 
 
 def _num(value, digits=6):
@@ -67,7 +28,7 @@ def tool_torsion_deg(toolpath: Toolpath, row: int, tau: float) -> float:
     tool frame's phi + psi for six-axis input."""
     if toolpath.five_axis:
         return float(np.degrees(wrap_angle(tau)))
-    return float(np.degrees(wrap_angle(toolpath.euler[row, 0] + toolpath.euler[row, 2])))
+    return float(np.degrees(torsion(toolpath.euler[row, 0], toolpath.euler[row, 2])))
 
 
 def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
@@ -84,12 +45,10 @@ def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
     }
 
 
-def check_report(machine: Machine, toolpath: Toolpath, resolver: Resolver,
-                 resolution: Resolution, all_rows: bool = False) -> dict:
-    """The ``pmcam check`` report: every pose, feasible when some state satisfies all."""
-    # A row the smooth plan satisfies is feasible; the plan's failing rows had a full
-    # search (resolution.infeasible), every row has one with all_rows.
-    rows = search_rows(resolver, np.arange(len(toolpath))) if all_rows else resolution.infeasible
+def check_report(machine: Machine, toolpath: Toolpath, rows: list[RowReport], all_rows: bool = False) -> dict:
+    """The ``pmcam check`` report: every pose, feasible when some state satisfies all.
+    ``rows``: the rows searched (every row with ``all_rows``, else the failing ones); a row
+    not among them is feasible."""
     infeasible = [r for r in rows if not r.feasible]
     return {
         "toolpath": toolpath.source,
@@ -130,18 +89,6 @@ def row_ranges(entries: list[dict], include_feasible: bool = False) -> list[dict
     return out
 
 
-def format_ranges(ranges: list[dict]) -> list[str]:
-    lines = [f"  {'rows':>13}  {'lines':>13}  {'binding constraint':<24} {'value':>10} {'limit':>8} {'missed by':>10}"]
-    for r in ranges:
-        rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
-        lines_ = f"{r['first_line']}-{r['last_line']}" if r["last_line"] != r["first_line"] else str(r["first_line"])
-        value = "-" if r["value"] is None else f"{r['value']:.4g}"
-        limit = "-" if r["limit"] is None else f"{r['limit']:.4g}"
-        by = "-" if r["worst_by"] is None else f"{r['worst_by']:.3g}"
-        lines.append(f"  {rows:>13}  {lines_:>13}  {r['constraint']:<24} {value:>10} {limit:>8} {by:>10}")
-    return lines
-
-
 def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) -> dict:
     """The redundancy part of the plan report: what was chosen and how it compares."""
     toolpath_rows = len(toolpath)
@@ -178,21 +125,6 @@ def _segment_whole(resolution: Resolution, row: int) -> bool:
     return False
 
 
-def format_comparison(comparison: dict, unit: str) -> list[str]:
-    names = [("chosen", "chosen (DP)"), ("greedy", "per-pose greedy"), ("fixed_alpha", "best fixed alpha")]
-    lines = [f"  {'':<18} {'min dex':>8} {'mean dex':>9} {'max|dα/ds|':>12} {'L6 travel':>10} {'L7 travel':>10}",
-             f"  {'':<18} {'':>8} {'':>9} {'deg/' + unit:>12} {unit:>10} {unit:>10}"]
-    for key, label in names:
-        if key not in comparison:
-            continue
-        m = comparison[key]
-        if key == "fixed_alpha" and m.get("alpha_deg") is not None:
-            label = f"fixed alpha {m['alpha_deg']:.0f}°"
-        lines.append(f"  {label:<18} {m['min_dexterity']:>8.3f} {m['mean_dexterity']:>9.3f} "
-                     f"{m['max_dalpha_ds_deg']:>12.1f} {m['travel_L6']:>10.3f} {m['travel_L7']:>10.3f}")
-    return lines
-
-
 def timing_report(timing) -> dict:
     """The time parameterisation part of the plan report (seconds)."""
     return {
@@ -208,23 +140,6 @@ def timing_report(timing) -> dict:
                             for r in timing.reductions],
         "warnings": list(timing.warnings),
     }
-
-
-def format_timing(t: dict, unit: str) -> list[str]:
-    lines = [f"cycle time {t['cycle_time']:.3f} s: cutting {t['cutting_time']:.3f} s "
-             f"(velocity- and acceleration-limited optimum {t['cutting_time_optimum']:.3f} s, "
-             f"jerk limiting +{100 * t['jerk_overhead']:.1f} %), {t['feed_share']:.0%} of cutting time "
-             f"at the commanded feed; largest TCP deviation {t['max_tcp_deviation']:.2g} {unit}"]
-    reds = t["feed_reductions"]
-    if reds:
-        lines.append(f"feed reduced in {len(reds)} row range(s)" + (", the first 8:" if len(reds) > 8 else ":")
-                     + " (the limits that bound there, most rows first)")
-        for r in reds[:8]:
-            rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
-            lines.append(f"  rows {rows:>11}: {r['limit']}")
-    for w in t["warnings"]:
-        lines.append(f"note: {w}")
-    return lines
 
 
 def write_setpoints(path, samples) -> None:

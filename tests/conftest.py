@@ -1,9 +1,14 @@
-"""Shared fixtures: the seed machine and seeded random poses in its working region."""
+"""Shared fixtures and helpers: the bundled samples, the seed machine and seeded random
+poses in its working region."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pmcam.machine import load_machine
+from pmcam.rest import load_machine
+
+SAMPLES = Path(__file__).parent.parent / "samples"
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,9 @@ from pmcam.log import read_log
 from pmcam.plan import PlanOptions, run_plan
 from pmcam_cli.main import cli
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
+
+
 FILES = [SAMPLES / "circle_6axis.csv", SAMPLES / "crossing_6axis.csv", SAMPLES / "helix_5axis.apt"]
 
 

@@ -13,7 +13,7 @@ HOME = np.array([[0.0, 0.0, 2.0, 0.0, 0.0, 0.0]])
 
 
 def machine(text=""):
-    return Machine.from_toml_text(text, check_rest=False)
+    return Machine.from_toml_text(text)
 
 
 def names(violations):

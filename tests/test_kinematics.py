@@ -133,7 +133,7 @@ def test_platform_geometry_pus_sliders_sit_below_their_joints(poses):
 
 
 def feasible_samples(seed, n=3000):
-    from pmcam.machine import load_machine
+    from pmcam.rest import load_machine
     machine = load_machine("seed")
     poses = random_poses(n, seed=seed, tilt=(0.2, np.pi / 3))
     alphas = np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 1))

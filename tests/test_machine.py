@@ -5,7 +5,8 @@ import pytest
 
 from pmcam.errors import MachineFileError
 from pmcam.frames import poses_to_transforms
-from pmcam.machine import Machine, load_machine
+from pmcam.machine import Machine
+from pmcam.rest import load_machine
 
 
 def write(tmp_path, text, name="machine.toml"):
@@ -63,7 +64,7 @@ def test_machine_file_round_trips_through_to_toml(tmp_path, seed):
 def test_machine_file_errors_name_the_key_and_file(tmp_path, text, key, words):
     path = write(tmp_path, text)
     with pytest.raises(MachineFileError) as err:
-        Machine.from_toml(path)
+        load_machine(path)
     assert err.value.key == key
     assert str(err.value).startswith(f"{path}: {key}: ")
     assert words in str(err.value)
@@ -71,7 +72,17 @@ def test_machine_file_errors_name_the_key_and_file(tmp_path, text, key, words):
 
 def test_home_rest_pose_is_refused_because_it_is_singular(tmp_path):
     with pytest.raises(MachineFileError, match="sigma_min_ja = 0 "):
-        Machine.from_toml(write(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n'))
+        load_machine(write(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n'))
+
+
+def test_parsing_is_pure_and_the_rest_is_checked_where_a_machine_is_loaded(tmp_path):
+    """Machine.from_toml only parses (a singular rest parses); load_machine, which every
+    command uses, refuses it naming rest.pose."""
+    path = write(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n')
+    assert Machine.from_toml(path).rest_pose[2] == 2.0
+    with pytest.raises(MachineFileError) as err:
+        load_machine(path)
+    assert err.value.key == "rest.pose"
 
 
 def test_invalid_toml_and_missing_file(tmp_path):

@@ -11,7 +11,7 @@ from pmcam import store
 from pmcam.plan import PlanOptions, run_plan
 from pmcam.toolpath import read_toolpath
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
 
 
 @pytest.fixture
@@ -83,7 +83,7 @@ def test_reading_in_tiny_chunks_to_disk_gives_the_same_toolpath(seed, name):
 
 
 def _plan(tmp_path, name, label, monkeypatch):
-    monkeypatch.setattr("pmcam.log.time.time", lambda: 1_800_000_000.0)    # the log's time base
+    monkeypatch.setattr("pmcam.log.writer.time.time", lambda: 1_800_000_000.0)    # the log's time base
     log = tmp_path / label / "plan.mcap"
     log.parent.mkdir()
     options = PlanOptions(log=str(log), json=str(log.with_suffix(".json")),
@@ -114,9 +114,10 @@ def test_a_plan_in_tiny_chunks_on_disk_equals_the_plan_in_memory(tmp_path, monke
         assert not chunked_log.exists() and not whole_log.exists()
 
 
-def test_streamed_attachment_is_the_record_add_attachment_writes(tmp_path):
-    """The toolpath is copied into the log a block at a time; the file is byte for byte
-    the one mcap's own add_attachment writes (same CRC, same index and statistics)."""
+def test_mapped_attachment_is_the_record_add_attachment_writes(tmp_path):
+    """The toolpath goes into the log mapped from its file, not read into a buffer; the
+    file is byte for byte the one mcap's add_attachment writes from bytes (same CRC,
+    same index and statistics)."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
 
@@ -129,7 +130,7 @@ def test_streamed_attachment_is_the_record_add_attachment_writes(tmp_path):
             writer = Writer(f)
             writer.start()
             if how == "streamed":
-                attach_file(writer, 123, "helix.csv", "text/plain", SAMPLES / "helix_5axis.csv", block=1000)
+                attach_file(writer, 123, "helix.csv", "text/plain", SAMPLES / "helix_5axis.csv")
             else:
                 writer.add_attachment(create_time=123, log_time=123, name="helix.csv", media_type="text/plain",
                                       data=data)

@@ -18,7 +18,7 @@ def small_grid():
 
 @pytest.fixture(scope="module")
 def seed_result():
-    from pmcam.machine import load_machine
+    from pmcam.rest import load_machine
     return analyse(load_machine("seed"), small_grid())
 
 
@@ -49,7 +49,7 @@ def test_adaptive_flags_equal_a_direct_evaluation(seed, seed_result):
     ("orientation", "torsion_max_deg", 90.0),
 ], ids=lambda v: str(v))
 def test_relaxing_a_threshold_never_shrinks_the_workspace(seed_result, section, key, value):
-    relaxed = Machine.from_toml_text(f"[{section}]\n{key} = {value}\n", check_rest=False)
+    relaxed = Machine.from_toml_text(f"[{section}]\n{key} = {value}\n")
     again = analyse(relaxed, seed_result.grid)
     assert np.all(again.adaptive[seed_result.adaptive])
     assert np.all(again.peripheral[seed_result.peripheral])

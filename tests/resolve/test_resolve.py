@@ -1,22 +1,24 @@
 import itertools
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pmcam.frames import wrap_angle
-from pmcam.redundancy import ResolutionSettings, _dp, resolve
+from pmcam.resolve import ResolutionSettings, resolve
+from pmcam.resolve.dp import dp as _dp
 from pmcam.toolpath import Toolpath, read_toolpath
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
+
+
 PLANNED = ["helix_5axis.csv", "raster_5axis.csv", "circle_6axis.csv", "rapids_5axis.csv",
            "crossing_5axis.csv", "helix_5axis.apt"]
 
 
 @pytest.fixture(scope="module")
 def resolutions():
-    from pmcam.machine import load_machine
+    from pmcam.rest import load_machine
     machine = load_machine("seed")
     return {name: resolve(machine, read_toolpath(SAMPLES / name, machine)) for name in PLANNED}
 
@@ -249,7 +251,7 @@ def test_a_row_feasible_alone_but_unreached_is_labelled():
     ([1, 0, 1, 0, 0, 0], [0, 1, 2], False),            # gaps inside the arc stay in it
 ], ids=["all", "middle", "across-seam", "with-gap"])
 def test_used_arc(used, arc, circular):
-    from pmcam.redundancy import _used_arc
+    from pmcam.resolve.grid import used_arc as _used_arc
     got, wraps = _used_arc(np.array(used, dtype=bool))
     assert got.tolist() == arc and wraps is circular
 

@@ -1,6 +1,5 @@
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from pmcam.errors import LogFileError
 from pmcam.log import TOPICS, read_log
 from pmcam_cli.main import cli
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
 
 
 @pytest.fixture(scope="module")

@@ -1,20 +1,20 @@
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from pmcam.kinematics import inverse_kinematics
-from pmcam.redundancy import resolve
+from pmcam.resolve import resolve
 from pmcam.timing import TimingSettings, check_move, time_plan
 from pmcam.toolpath import read_toolpath
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
+
+
 TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5axis.csv", "rapids_5axis.csv"]
 
 
 @pytest.fixture(scope="module")
 def plans():
-    from pmcam.machine import load_machine
+    from pmcam.rest import load_machine
     machine = load_machine("seed")
     out = {}
     for name in TIMED:
@@ -142,7 +142,7 @@ def test_jerk_limiting_costs_little_over_the_optimum_on_smooth_paths(plans, name
 def test_chunked_planning_equals_unchunked(plans):
     """The whole plan of the helix (104 knots) with its state grids evaluated seven knots
     at a time: the same executed trajectory, sample for sample."""
-    from pmcam.redundancy import ResolutionSettings
+    from pmcam.resolve import ResolutionSettings
     machine, tp, _, timing = plans["helix_5axis.csv"]
     chunked = time_plan(machine, tp, resolve(machine, tp, ResolutionSettings(chunk_knots=7), compare=False))
     assert chunked.cycle_time == timing.cycle_time
@@ -154,15 +154,15 @@ def test_the_jerk_program_in_short_windows_equals_one_window(plans, monkeypatch)
     paths up to 288) solved 150 gridpoints at a time (each window stopping at its end,
     the last fifth discarded: 30 gridpoints, more than any stopping distance here) take
     the same time as in one window."""
-    import pmcam.timing as timing_module
+    import pmcam.timing.jerk as jerk_module
     machine, tp, res, timing = plans["helix_5axis.csv"]
     sizes = []
-    solve = timing_module._jerk_lp
+    solve = jerk_module.jerk_profile
 
     def spy(cspl, s0, *args, **kwargs):
         sizes.append(len(s0))
         return solve(cspl, s0, *args, **kwargs)
-    monkeypatch.setattr(timing_module, "_jerk_lp", spy)
+    monkeypatch.setattr(jerk_module, "jerk_profile", spy)
     windowed = time_plan(machine, tp, res, TimingSettings(lp_window=150))
     assert max(sizes) > 150                                  # some programs did run in windows
     assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
@@ -192,7 +192,8 @@ def test_slowest_feed_between_kept_samples_in_chunks_is_the_reduction_of_all_row
     from types import SimpleNamespace
 
     from pmcam import store
-    from pmcam.timing import TimingSettings, _slowest_feed
+    from pmcam.timing import TimingSettings
+    from pmcam.timing.cutting import slowest_feed as _slowest_feed
     rng = np.random.default_rng(3)
     feed = rng.uniform(10, 100, 300)
     feed[rng.random(300) < 0.2] = np.nan                   # rows without a feed: the default
@@ -209,7 +210,7 @@ def test_a_profile_far_slower_than_its_optimum_is_refused_before_it_is_sampled()
     """A jerk program that degenerates (here a gridpoint where s_dot falls to zero inside
     the path) would take hours and ask for billions of samples: it raises before any
     sample is made, and time_path turns that into a refusal naming the rows."""
-    from pmcam.timing import _Degenerate, _profile_samples
+    from pmcam.timing.sampling import Degenerate as _Degenerate, profile_samples as _profile_samples
     s0 = np.linspace(0.0, 1.0, 11)
     x = np.ones(11)
     x[[0, -1]] = 0.0

@@ -1,12 +1,11 @@
 import json
-from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
 
 from pmcam_cli.main import cli
 
-SAMPLES = Path(__file__).parent.parent / "samples"
+from conftest import SAMPLES
 
 
 def run(*args):

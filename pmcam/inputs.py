@@ -1,0 +1,30 @@
+"""A job's inputs: the machine, loaded for use with the work offset applied, and the
+toolpath read in the given unit. Shared by ``plan``, ``check`` and ``batch``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .machine import Machine
+from .rest import load_machine
+from .toolpath import Toolpath, read_toolpath
+
+
+@dataclass(frozen=True)
+class InputOptions:
+    machine: str = "seed"                      # a machine file or a bundled machine's name
+    work_offset: tuple | None = None           # workpiece origin X, Y, Z in the base frame, machine unit
+    units: str | None = None                   # the toolpath's length unit (None: the machine's)
+
+    def load(self, toolpath_path, progress=None) -> tuple[Machine, Toolpath]:
+        """The machine and the toolpath, or an :class:`pmcam.errors.InputError`.
+        ``progress(fraction)`` hears the reading."""
+        machine = load_machine(self.machine)
+        if self.work_offset is not None:
+            machine = machine.with_work_offset(self.work_offset)
+        return machine, read_toolpath(toolpath_path, machine, self.units, progress)
+
+    def record(self) -> dict:
+        """The options as the log's settings record keeps them."""
+        return {"machine": self.machine, "work_offset": None if self.work_offset is None else list(self.work_offset),
+                "units": self.units}

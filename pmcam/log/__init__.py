@@ -1,0 +1,15 @@
+"""MCAP logs of plans, replayable in Foxglove (spec/interfaces.md, "Logs").
+
+:mod:`~pmcam.log.messages` builds the messages from the plan's arrays at the logged
+samples, :mod:`~pmcam.log.writer` gathers those arrays and writes the file,
+:mod:`~pmcam.log.reader` reads a log back, :mod:`~pmcam.log.schemas` holds the topics and
+their schemas. Lengths in the log are metres (Foxglove's unit), converted from the
+machine unit.
+"""
+
+from .reader import LogContents, flatten, iter_messages, read_log
+from .schemas import SCHEMAS, TOPICS
+from .writer import LogSettings, attach_file, preview_rows, write_plan_log
+
+__all__ = ["write_plan_log", "LogSettings", "read_log", "iter_messages", "flatten", "LogContents", "TOPICS",
+           "SCHEMAS", "preview_rows", "attach_file"]

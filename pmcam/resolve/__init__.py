@@ -1,0 +1,121 @@
+"""Choosing the centre-limb angle alpha (and, for five-axis input, the tool torsion tau)
+along a whole toolpath.
+
+Objective (per cutting segment; a rapid row starts a new segment, since a positioning
+move may change alpha and tau freely):
+
+    maximise  integral(dex) ds  -  lambda * integral((d alpha/ds)^2 + mu (d tau/ds)^2) ds
+
+subject to every constraint of :mod:`pmcam.constraints` at every sample. ``dex`` is the
+chosen dexterity measure (default min(kappa_v, kappa_w)); ``lambda = smoothness * r^2``
+(length^2), which keeps the trade-off the same on a machine of another size. The path
+parameter s is that of :mod:`pmcam.resolve.path`.
+
+The way through the package, in the order the work is done:
+
+1. :mod:`~pmcam.resolve.path`: the path parameter, knots uniform in s (spacing r / 20 by
+   default; resampling the same path does not change them), poses interpolated there.
+2. :mod:`~pmcam.resolve.grid`: each knot's (tau, alpha) grid scored against the workspace.
+3. :mod:`~pmcam.resolve.dp`: the global optimum over the grid by dynamic programming,
+   under a dexterity floor (every knot keeps ``dex >= dexterity_floor * D``, D the best
+   minimum any continuous path keeps, which a plain integral would trade for a higher mean).
+4. :mod:`~pmcam.resolve.refine`: coordinate ascent off the grid.
+5. :mod:`~pmcam.resolve.smooth`: knot smoothing (the sliders' jerk follows alpha''') and
+   the C2 curve between knots.
+6. :mod:`~pmcam.resolve.verify`: the curve checked at every sample and knot-interval
+   midpoint, failing intervals bisected and the segment solved again.
+7. :mod:`~pmcam.resolve.diagnostics`: rows no choice fixes, singular crossings, baselines.
+
+:mod:`~pmcam.resolve.segment` runs steps 2-5 for one segment. Angles are rad inside,
+degrees in reports. Shapes: n samples, K knots, p torsion values, m alpha values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import store
+from ..constraints import evaluate_constraints
+from ..frames import torsion, wrap_angle
+from ..kinematics import inverse_kinematics
+from ..machine import Machine
+from ..toolpath import Toolpath
+from .diagnostics import compare_baselines, search_rows, singular_crossings
+from .grid import StateSpace, evaluate_states
+from .path import PathPoses, bracket
+from .results import Resolution, RowReport, SegmentKnots
+from .settings import OBJECTIVES, ResolutionSettings
+from .verify import resolve_segment
+
+__all__ = ["resolve", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
+           "StateSpace", "search_rows", "evaluate_states", "bracket", "OBJECTIVES"]
+
+#: Shares of the progress of :func:`resolve`: the segments' passes, then the last pass.
+SEGMENT_SHARE = 0.85
+
+
+def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, hear):
+    """Every sample at its chosen state, a chunk at a time: poses (n, 6), actuators
+    (n, 7), the per-sample measures and the failing rows."""
+    n = len(alpha)
+    poses, actuators = store.empty((n, 6)), store.empty((n, 7))
+    per_sample = {k: store.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
+    failing = []
+    for a, b in store.chunks(0, n):
+        poses[a:b] = path.sample_poses(a, b, tau[a:b])
+        result = evaluate_constraints(machine, poses[a:b], alpha[a:b, None])
+        d = result.dexterity
+        per_sample["kappa_v"][a:b], per_sample["kappa_w"][a:b] = d.kappa_v[:, 0], d.kappa_w[:, 0]
+        per_sample["sigma_min_ja"][a:b] = d.sigma_min_ja[:, 0]
+        per_sample["dex"][a:b] = d.measure(objective)[:, 0]
+        per_sample["worst"][a:b] = result.worst[:, 0]
+        failing.append(a + np.flatnonzero(result.worst[:, 0] < 0))
+        actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
+        hear(SEGMENT_SHARE + (1 - SEGMENT_SHARE) * b / n)
+    failing = np.concatenate(failing) if failing else np.zeros(0, dtype=int)
+    return poses, actuators, per_sample, failing
+
+
+def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
+            *, compare: bool = True, alpha_ends: tuple[float, float] | None = None,
+            progress=None) -> Resolution:
+    """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring).
+
+    ``alpha_ends`` pins alpha (rad) at the first and last row of a one-segment path
+    (positioning moves must join the configurations before and after them).
+    ``progress(fraction)`` hears how far the work is, after each chunk of samples
+    evaluated: a segment's k-th pass over its samples (k = 0, 1, ...; repairs pass
+    again, how often is not known ahead) covers the share 2^-(k+1) of it, and the last
+    pass over every sample the last 15 %."""
+    settings = settings or ResolutionSettings()
+    path = PathPoses(machine, toolpath)
+    space = StateSpace(machine, path, settings)
+    n = len(toolpath)
+    hear = progress or (lambda fraction: None)
+
+    def passing(lo, hi):
+        return lambda k: lambda row: hear(SEGMENT_SHARE * (lo + (hi - lo) * (
+            1 - 0.5 ** k + 0.5 ** (k + 1) * (row - lo) / max(hi - lo, 1))) / n)
+    alpha, tau = store.empty(n), store.empty(n)
+    segments = []
+    # torsion side of the previous segment (five-axis input); a plan starts at rest
+    sign = float(np.sign(torsion(machine.rest_pose[3], machine.rest_pose[5])))
+    for lo, hi in toolpath.segments():
+        seg, a_s, t_s = resolve_segment(space, settings, lo, hi, alpha_ends, sign, passing(lo, hi))
+        for a, b in store.chunks(lo, hi):
+            alpha[a:b], tau[a:b] = a_s[a - lo:b - lo], t_s[a - lo:b - lo]
+        segments.append(seg)
+        if toolpath.five_axis:
+            sign = float(np.sign(wrap_angle(t_s[-1])))
+        del a_s, t_s
+        store.release()
+    poses, actuators, per_sample, failing = _per_sample(machine, path, settings.objective, alpha, tau, hear)
+    resolution = Resolution(
+        settings=settings, alphas_grid=space.alphas, path=path, alpha=alpha, tau=tau, poses=poses,
+        actuators=actuators, kappa_v=per_sample["kappa_v"], kappa_w=per_sample["kappa_w"],
+        sigma_min_ja=per_sample["sigma_min_ja"], dex=per_sample["dex"], worst=per_sample["worst"],
+        segments=segments, infeasible=search_rows(space, failing) if failing.size else [],
+        singular_crossings=singular_crossings(path.s, segments))
+    if compare:
+        resolution.comparison = compare_baselines(space, settings, segments)
+    return resolution

@@ -1,0 +1,130 @@
+"""What a resolution is measured against and what it reports of rows it cannot fix.
+
+- Row diagnostics (:func:`search_rows`): the full-grid search at single rows, the best
+  state if some state is feasible, else the nearest to feasibility, with its violations.
+- Singular crossings (:func:`singular_crossings`): row ranges where every state has
+  (practically) zero dexterity, which no choice avoids.
+- Baselines (:func:`compare_baselines`): the chosen solution against the per-pose greedy
+  best and the best single fixed alpha, on the same knots.
+
+Angles rad (degrees in the metrics named ``_deg``), lengths in the machine unit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..constraints import evaluate_constraints
+from ..frames import wrap_angle
+from ..kinematics import inverse_kinematics
+from .dp import trapezoid_weights
+from .grid import StateSpace
+from .results import RowReport, SegmentKnots
+from .segment import runs
+from .settings import SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
+
+
+def search_rows(space: StateSpace, rows) -> list[RowReport]:
+    """Full-grid search at toolpath rows (0-based): is some state feasible, and which is
+    best (highest dexterity if feasible, else nearest to feasible)?"""
+    rows = np.asarray(rows, dtype=int)
+    path = space.path
+    out = []
+    for start in range(0, len(rows), SEARCH_BLOCK):
+        chunk = rows[start:start + SEARCH_BLOCK]
+        pins = None if path.pinned is None else path.pinned[chunk]
+        grid = space.grid(path.positions[chunk], path.rotations[chunk], pins)
+        k = len(chunk)
+        feasible = np.isfinite(grid.score).reshape(k, -1).any(axis=1)
+        pick = np.where(feasible, np.where(np.isfinite(grid.score), grid.score, -np.inf).reshape(k, -1).argmax(axis=1),
+                        grid.worst.reshape(k, -1).argmax(axis=1))
+        jt, ia = np.unravel_index(pick, grid.score.shape[1:])
+        taus = grid.taus[jt]
+        if pins is not None:
+            taus = np.where(np.isnan(pins), taus, pins)
+        poses = path.platform_poses(path.positions[chunk], path.rotations[chunk], taus)
+        values = evaluate_constraints(space.machine, poses, space.alphas[ia][:, None])
+        for r in range(k):
+            out.append(RowReport(int(chunk[r]), bool(feasible[r]), float(space.alphas[ia[r]]), float(taus[r]),
+                                 float(values.dexterity.kappa_v[r, 0]), float(values.dexterity.kappa_w[r, 0]),
+                                 values.violations(r, 0)))
+    return out
+
+
+def singular_crossings(s: np.ndarray, segments: list[SegmentKnots]) -> list[tuple[int, int]]:
+    """Row ranges (first, last; 0-based) where knots of a segment have (practically) zero
+    dexterity for every state: a singular crossing no choice avoids. s (n,): the samples'
+    path parameter."""
+    out = []
+    for seg in segments:
+        singular = seg.summary.best_dex < SINGULAR_DEXTERITY     # (inf where nothing was evaluated)
+        for a, b in runs(singular):
+            s_seg = s[seg.lo:seg.hi]           # (non-decreasing: the samples inside are a run)
+            first = int(np.searchsorted(s_seg, seg.s[a] - 1e-12, side="left"))
+            last = int(np.searchsorted(s_seg, seg.s[b - 1] + 1e-12, side="right")) - 1
+            if last < first:          # between two samples: name the pair around it
+                j = int(np.clip(np.searchsorted(s_seg, seg.s[a]), 1, len(s_seg) - 1))
+                first, last = j - 1, j
+            out.append((seg.lo + first, seg.lo + last))
+    return out
+
+
+def compare_baselines(space: StateSpace, settings: ResolutionSettings, segments: list[SegmentKnots]) -> dict:
+    """Metrics of the chosen solution, the per-pose greedy best and the best single fixed
+    alpha, all on the same knots: min and mean dexterity, max |d alpha / ds| (deg per
+    length unit) and the travel of L6 and L7. Infeasible knots count as dexterity 0."""
+    m = len(space.alphas)
+    # the best fixed alpha over the whole path: most feasible knots, then highest mean
+    counts = np.zeros(m)
+    sums = np.zeros(m)
+    for seg in segments:
+        best = np.nan_to_num(seg.best_over_tau, nan=-1.0)
+        counts += (best >= 0).sum(axis=0)
+        sums += np.clip(best, 0, None).sum(axis=0)
+    fixed_index = int(np.lexsort((sums, counts))[-1])
+    choices = {"chosen": [], "greedy": [], "fixed_alpha": []}
+    for seg in segments:
+        k = len(seg.s)
+        summary = seg.summary
+        jt, ia = np.unravel_index(summary.greedy, (len(summary.taus), m))
+        choices["greedy"].append((seg, space.alphas[ia], summary.taus[jt]))
+        choices["fixed_alpha"].append((seg, np.full(k, space.alphas[fixed_index]),
+                                       summary.taus[summary.tau_at_alpha[:, fixed_index]]))
+        choices["chosen"].append((seg, seg.alpha, seg.tau))
+    out = {name: _metrics(space, settings, parts) for name, parts in choices.items()}
+    out["fixed_alpha"]["alpha_deg"] = float(np.degrees(space.alphas[fixed_index]))
+    return out
+
+
+def _metrics(space: StateSpace, settings: ResolutionSettings, parts) -> dict:
+    """Metrics of one choice; ``objective`` is the discretised objective of
+    :mod:`pmcam.resolve` (None where the choice is infeasible somewhere)."""
+    dex_all, w_all, rate, travel6, travel7 = [], [], 0.0, 0.0, 0.0
+    objective, feasible = 0.0, True
+    lam = settings.lam(space.machine.geometry.r)
+    for seg, alpha, tau in parts:
+        pinned = seg.frames.pinned
+        tau = tau if pinned is None else np.where(np.isnan(pinned), tau, pinned)
+        poses = space.path.platform_poses(seg.frames.positions, seg.frames.rotations, tau)
+        dex, worst = space.evaluate(poses, alpha[:, None])
+        feasible &= bool(np.all(worst[:, 0] >= 0))
+        dex = np.where(worst[:, 0] >= 0, dex[:, 0], 0.0)
+        ds = np.diff(seg.s)
+        dex_all.append(dex)
+        w_all.append(trapezoid_weights(ds))
+        penalty = (wrap_angle(np.diff(alpha)) ** 2
+                   + settings.torsion_weight * wrap_angle(np.diff(tau)) ** 2)
+        objective += float(np.sum(w_all[-1] * dex) - lam * np.sum(penalty / np.maximum(ds, 1e-300)))
+        if len(ds):
+            dalpha = np.abs(wrap_angle(np.diff(alpha)))
+            rate = max(rate, float(np.max(dalpha / np.maximum(ds, 1e-300))))
+            act = inverse_kinematics(space.machine.geometry, poses, alpha[:, None]).actuators[:, 0]
+            travel6 += float(np.nansum(np.abs(np.diff(act[:, 5]))))
+            travel7 += float(np.nansum(np.abs(np.diff(act[:, 6]))))
+    dex = np.concatenate(dex_all)
+    w = np.concatenate(w_all)
+    return {"min_dexterity": float(dex.min()),
+            "mean_dexterity": float(np.sum(dex * w) / np.sum(w)) if np.sum(w) > 0 else float(dex.mean()),
+            "max_dalpha_ds_deg": float(np.degrees(rate)),
+            "travel_L6": travel6, "travel_L7": travel7,
+            "objective": objective if feasible else None}

@@ -1,0 +1,203 @@
+"""The state grids: every (torsion, alpha) cell of a knot scored against the workspace.
+
+A state is (tau, alpha): the tool torsion (five-axis input; one value 0 for six-axis
+input) and the centre-limb angle, rad. alpha lies on a grid of ``alpha_step_deg`` over
+the full circle (it wraps); tau on a grid of ``torsion_step_deg`` over the full circle,
+pruned to the arc that the tilt and torsion limits leave. Shapes: K knots, p torsion
+cells, m alpha cells. A state's score is its dexterity where every constraint holds and
+-inf elsewhere; its worst margin is the smallest normalised constraint margin (>= 0
+exactly where it is feasible).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import store
+from ..constraints import alpha_free_values, evaluate_constraints, normalised_free, worst_free_margin
+from ..frames import torsion
+from ..machine import Machine
+from .path import PathPoses
+from .settings import ANGLE_SLACK, ResolutionSettings
+
+#: Poses whose alpha-free constraints are evaluated at once.
+FREE_CHUNK = 65536
+#: (pose, alpha) pairs, in units of 72 alphas, evaluated in full at once.
+STATE_CHUNK = 4096
+
+
+def worst_of_free(machine: Machine, poses: np.ndarray, chunk: int = FREE_CHUNK) -> np.ndarray:
+    """(N,) worst normalised margin of the alpha-free constraints of poses (N, 6)."""
+    out = np.empty(poses.shape[0])
+    for a in range(0, poses.shape[0], chunk):
+        out[a:a + chunk] = worst_free_margin(
+            normalised_free(machine, alpha_free_values(machine, poses[a:a + chunk])))
+    return out
+
+
+def evaluate_states(machine: Machine, poses: np.ndarray, alphas, objective: str,
+                    chunk: int = STATE_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+    """Dexterity and worst normalised margin of poses (N, 6; length unit, rad) at alphas
+    ((m,) or (N, m), rad). Returns ``dex`` and ``worst``, each (N, m)."""
+    n = poses.shape[0]
+    alphas = np.asarray(alphas, dtype=float)
+    m = alphas.shape[-1]
+    dex = np.empty((n, m))
+    worst = np.empty((n, m))
+    step = max(1, chunk * 72 // max(m, 1))
+    for a in range(0, n, step):
+        b = min(a + step, n)
+        grid = alphas if alphas.ndim == 1 else alphas[a:b]
+        result = evaluate_constraints(machine, poses[a:b], grid)
+        dex[a:b] = result.dexterity.measure(objective)
+        worst[a:b] = result.worst
+    return dex, worst
+
+
+@dataclass
+class StateGrid:
+    """Scores of K knots on the (p torsion, m alpha) grid.
+
+    score : (K, p, m) dexterity where every constraint holds, -inf elsewhere.
+    worst : (K, p, m) worst normalised margin. dex : (K, p, m) dexterity regardless
+    (NaN where the tilt or torsion limit ruled the state out before evaluation).
+    """
+    alphas: np.ndarray
+    taus: np.ndarray
+    score: np.ndarray
+    worst: np.ndarray
+    dex: np.ndarray
+    circular_tau: bool = True     # False: taus is an arc of the circle (its ends do not meet)
+
+
+class StateSpace:
+    """The states of one toolpath on one machine: its path poses and the (tau, alpha)
+    grids of the settings, evaluated on demand for any knots."""
+
+    def __init__(self, machine: Machine, path: PathPoses, settings: ResolutionSettings):
+        self.machine = machine
+        self.path = path
+        self.objective = settings.objective
+        self.alphas = np.radians(np.arange(-180.0, 180.0, settings.alpha_step_deg))
+        if path.five_axis:
+            self.taus = np.radians(np.arange(-180.0, 180.0, settings.torsion_step_deg))
+        else:
+            self.taus = np.zeros(1)
+
+    def evaluate(self, poses: np.ndarray, alphas) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`evaluate_states` with this space's machine and objective."""
+        return evaluate_states(self.machine, poses, alphas, self.objective)
+
+    def limited_poses(self, positions, rotations, pinned, taus):
+        """Platform poses (K, len(taus), 6) at every torsion of ``taus`` (the file's where
+        pinned) and which of them keep the tilt and torsion limits (K, len(taus))."""
+        k = len(positions)
+        poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
+                          for t in taus], axis=1)
+        if pinned is not None:
+            fixed = ~np.isnan(pinned)
+            if fixed.any():
+                poses[fixed] = self.path.platform_poses(positions[fixed], rotations[fixed],
+                                                        pinned[fixed])[:, None, :]
+        tilt_ok = poses[..., 4] <= self.machine.tilt_max + ANGLE_SLACK
+        tors_ok = np.abs(torsion(poses[..., 3], poses[..., 5])) <= self.machine.torsion_max + ANGLE_SLACK
+        return poses, tilt_ok & tors_ok
+
+    def tau_arc(self, positions, rotations, pinned=None):
+        """The torsion grid cells (an arc of the circle) that some knot may use within the
+        tilt and torsion limits, whether the arc is the whole circle, and whether any
+        state at all keeps those limits."""
+        used = np.zeros(len(self.taus), dtype=bool)
+        for a, b in store.chunks(0, len(positions)):
+            used |= self.limited_poses(positions[a:b], rotations[a:b],
+                                       None if pinned is None else pinned[a:b], self.taus)[1].any(axis=0)
+        some = bool(used.any())
+        if not some:
+            used[len(self.taus) // 2] = True      # evaluate something, so reports have values
+        arc, circular = used_arc(used)
+        return arc, circular, some
+
+    def grid(self, positions, rotations, pinned=None, arc=None) -> StateGrid:
+        """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
+        are ruled out first, then those failing an alpha-free constraint (no dexterity work
+        for them: a misplaced part costs little); only the rest are evaluated in full.
+        ``arc``: (cells, circular, some) of :meth:`tau_arc` for a longer run these knots
+        belong to (by default these knots' own)."""
+        k, m = len(positions), len(self.alphas)
+        cells, circular, some = arc if arc is not None else self.tau_arc(positions, rotations, pinned)
+        taus = self.taus[cells]
+        poses, keep = self.limited_poses(positions, rotations, pinned, taus)
+        if not some:
+            keep[:] = True                       # (the one cell of tau_arc's fallback)
+        kk, jj = np.nonzero(keep)
+        free_worst = np.full((k, len(cells)), -np.inf)
+        free_worst[kk, jj] = worst_of_free(self.machine, poses[kk, jj])
+        worst = np.repeat(free_worst[:, :, None], m, axis=2).astype(np.float32)
+        dex = np.full(worst.shape, np.nan, dtype=np.float32)   # NaN: not evaluated
+        full = free_worst >= 0
+        # a knot with nothing to evaluate in full reports its nearest states (per knot, so
+        # that the grid of a knot does not depend on the others it is evaluated with)
+        none = ~full.any(axis=1) & keep.any(axis=1)
+        if none.any():
+            nearest = np.where(keep, free_worst, -np.inf)[none]
+            full[none] = keep[none] & (nearest == nearest.max(axis=1, keepdims=True))
+        kk, jj = np.nonzero(full)
+        dex[kk, jj], worst[kk, jj] = self.evaluate(poses[kk, jj], self.alphas)
+        score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
+        return StateGrid(self.alphas, taus, score, worst, dex, circular)
+
+
+def used_arc(used: np.ndarray):
+    """Indices of the shortest arc of a circular grid that covers every used cell, and
+    whether it is the whole circle (then adjacency wraps)."""
+    p = len(used)
+    if used.all() or p == 1:
+        return np.arange(p), p > 1
+    free = ~used
+    # the longest run of unused cells (circularly) is what the arc leaves out
+    doubled = np.concatenate([free, free])
+    best_len, best_end, run = 0, 0, 0
+    for i, f in enumerate(doubled):
+        run = run + 1 if f else 0
+        if run > best_len:
+            best_len, best_end = run, i
+    best_len = min(best_len, p)
+    start = (best_end + 1) % p
+    return (start + np.arange(p - best_len)) % p, False
+
+
+@dataclass
+class KnotSummary:
+    """What reports and baselines need of a segment's state grids, per knot (K knots, p
+    torsion cells of the segment's arc ``taus``, m alpha cells): the grids themselves are
+    evaluated a chunk of knots at a time and not kept."""
+    taus: np.ndarray
+    circular_tau: bool
+    feasible: np.ndarray        # (K,) some state keeps every constraint
+    best_over_tau: np.ndarray   # (K, m) best feasible dexterity at each alpha, NaN infeasible
+    tau_at_alpha: np.ndarray    # (K, m) torsion cell of that best (0 where none)
+    greedy: np.ndarray          # (K,) flat (torsion, alpha) cell of the best feasible state
+    nearest: np.ndarray         # (K,) flat cell of the largest worst margin
+    best_dex: np.ndarray        # (K,) best dexterity of any evaluated state (inf: none)
+
+    @staticmethod
+    def of(grid: StateGrid) -> "KnotSummary":
+        k = grid.score.shape[0]
+        score = grid.score
+        best = score.max(axis=1)
+        flat = score.reshape(k, -1)
+        dex = grid.dex.reshape(k, -1)
+        evaluated = ~np.isnan(dex).all(axis=1)
+        return KnotSummary(
+            grid.taus, grid.circular_tau, np.isfinite(flat).any(axis=1),
+            np.where(np.isfinite(best), best, np.nan), score.argmax(axis=1).astype(np.int32),
+            flat.argmax(axis=1), grid.worst.reshape(k, -1).argmax(axis=1),
+            np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf))
+
+    @staticmethod
+    def concatenate(parts: list["KnotSummary"]) -> "KnotSummary":
+        return KnotSummary(parts[0].taus, parts[0].circular_tau,
+                           *(np.concatenate([getattr(p, f) for p in parts]) for f in
+                             ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")))

@@ -1,0 +1,90 @@
+"""What the resolution produces: per-segment knots and the per-sample choice.
+
+Angles rad; lengths in the machine unit; n samples, K knots of a segment, m alpha cells.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import store
+from .grid import KnotSummary
+from .path import PathPoses
+from .refine import KnotFrames
+from .settings import ResolutionSettings
+from .smooth import knot_curves
+
+
+@dataclass
+class SegmentKnots:
+    """Knots of one cutting segment (samples lo..hi-1) with the grid summary for maps.
+
+    s, alpha, tau : (K,) knot path parameters and the chosen angles (alpha unwrapped).
+    best_over_tau : (K, m) best feasible dexterity at each alpha, NaN where infeasible.
+    frames : the knots' tool frames (for baselines and checks).
+    """
+    lo: int
+    hi: int
+    s: np.ndarray
+    alpha: np.ndarray
+    tau: np.ndarray
+    best_over_tau: np.ndarray
+    summary: KnotSummary
+    frames: KnotFrames
+
+    def curves(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """alpha(s) and tau(s) between the knots (:func:`pmcam.resolve.smooth.knot_curves`)."""
+        return knot_curves(self.s, self.alpha, self.tau, s)
+
+
+@dataclass(frozen=True)
+class RowReport:
+    """The best choice for one toolpath row: feasible where some state satisfies all."""
+    row: int            # 0-based sample index
+    feasible: bool
+    alpha: float        # rad
+    tau: float          # rad, tool torsion (0 for six-axis input)
+    kappa_v: float
+    kappa_w: float
+    violations: list    # {constraint, value, limit}, most violated first
+
+
+@dataclass
+class Resolution:
+    """The chosen alpha and tau at every sample, with what it achieved.
+
+    Per sample (n,): s, alpha, tau (rad), poses (n, 6) platform poses, actuators (n, 7),
+    kappa_v, kappa_w, sigma_min_ja, dex (the objective's measure), worst margin.
+    ``path`` holds the path poses that later stages interpolate.
+    """
+    settings: ResolutionSettings
+    alphas_grid: np.ndarray
+    path: PathPoses
+    alpha: np.ndarray
+    tau: np.ndarray
+    poses: np.ndarray
+    actuators: np.ndarray
+    kappa_v: np.ndarray
+    kappa_w: np.ndarray
+    sigma_min_ja: np.ndarray
+    dex: np.ndarray
+    worst: np.ndarray
+    segments: list[SegmentKnots]
+    infeasible: list[RowReport]        # rows no choice (or no smooth choice) fixes
+    singular_crossings: list[tuple[int, int]]   # (first row, last row), dexterity 0 for every choice
+    comparison: dict = field(default_factory=dict)
+
+    @property
+    def s(self) -> np.ndarray:
+        """(n,) path parameter at the samples."""
+        return self.path.s
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.worst >= 0
+
+    @property
+    def ok(self) -> bool:
+        return all(bool((self.worst[a:b] >= 0).all()) for a, b in store.chunks(0, len(self.worst)))

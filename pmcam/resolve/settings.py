@@ -1,0 +1,67 @@
+"""Settings of the redundancy resolution, their defaults and the tuning constants.
+
+Angles in degrees, lengths in the machine unit (``knot_spacing``) or in units of the
+platform radius r (``smoothing_length``), as each field says.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..dexterity import DEXTERITY_MEASURES
+
+OBJECTIVES = DEXTERITY_MEASURES
+
+#: Default knots per platform radius r along the path parameter (spacing r / 20).
+KNOTS_PER_R = 20.0
+#: Knot intervals sampled by the refinement's candidate steps, in grid cells (halved each round).
+REFINE_OFFSETS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+#: Rows of toolpath searched on the full grid at once by the row diagnostics.
+SEARCH_BLOCK = 2048
+#: Knot smoothing: rounds of pulling a smoothed knot back where it leaves the workspace,
+#: and how much heavier a failing knot's weight grows each round.
+SMOOTHING_ROUNDS = 12
+SMOOTHING_PULL = 1000.0
+#: Dexterity below this for every evaluated state marks a singular crossing.
+SINGULAR_DEXTERITY = 1e-3
+#: Slack on the tilt and torsion limits (rad) for poses computed through frame chains.
+ANGLE_SLACK = 1e-12
+
+
+@dataclass(frozen=True)
+class ResolutionSettings:
+    """How the redundancy is resolved (see :mod:`pmcam.resolve`)."""
+    objective: str = "min_kappa"     # the dexterity measure maximised along the path
+    smoothness: float = 1.0          # lambda / r^2, weight of (d alpha/ds)^2
+    torsion_weight: float = 1.0      # mu, weight of (d tau/ds)^2 relative to (d alpha/ds)^2
+    alpha_step_deg: float = 5.0      # alpha grid cell
+    torsion_step_deg: float = 5.0    # torsion grid cell (five-axis input)
+    knot_spacing: float | None = None   # length unit; None: r / KNOTS_PER_R
+    max_knots: int = 200_000         # per segment; the spacing grows beyond that
+    chunk_knots: int = 4096          # knots whose state grids are in memory at once
+    dexterity_floor: float = 0.9     # share of the best achievable minimum kept along each segment
+    max_cells_per_knot: int = 4      # grid cells alpha (and tau) may move between knots
+    refine_rounds: int = 4           # coordinate-ascent rounds after the DP (step halves each)
+    repair_rounds: int = 8           # rounds of bisecting knot intervals that fail
+    smoothing_length: float = 0.6    # / r: shapes of alpha and tau shorter than this are smoothed
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective {self.objective!r} (choose from {', '.join(OBJECTIVES)})")
+        if not 0 <= self.dexterity_floor <= 1:
+            raise ValueError(f"dexterity_floor must be in [0, 1], got {self.dexterity_floor}")
+        for name in ("smoothness", "torsion_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("alpha_step_deg", "torsion_step_deg"):
+            step = getattr(self, name)
+            if not 0 < step <= 90 or abs(360 / step - round(360 / step)) > 1e-9:
+                raise ValueError(f"{name} must divide 360 and be at most 90, got {step}")
+
+    def lam(self, r: float) -> float:
+        """lambda = smoothness * r^2 (length^2), for a platform radius r."""
+        return self.smoothness * r * r
+
+    def spacing(self, r: float) -> float:
+        """The knot spacing (length unit) for a platform radius r."""
+        return self.knot_spacing or r / KNOTS_PER_R

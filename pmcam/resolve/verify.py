@@ -1,0 +1,100 @@
+"""Verification of a segment's choice at every sample and knot-interval midpoint, and
+the repairs that bisect the knot intervals that fail.
+
+A segment's knots give alpha(s) and tau(s) (:mod:`pmcam.resolve.smooth`); the curve is
+evaluated at every sample and at every knot-interval midpoint and checked against every
+constraint. An interval that fails is bisected (a new knot at its midpoint, a position
+that does not depend on the sampling) and the segment is solved again, up to
+``repair_rounds`` times. Angles rad; rows relative to the segment's first sample lo.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .. import store
+from .grid import StateSpace
+from .results import SegmentKnots
+from .segment import solve_segment
+from .settings import ResolutionSettings
+
+
+def failing_midpoints(space: StateSpace, seg: SegmentKnots) -> np.ndarray:
+    """Indices k of knot intervals whose midpoint fails with the interpolated choice."""
+    if len(seg.s) < 2:
+        return np.zeros(0, dtype=int)
+    mid_s = (seg.s[:-1] + seg.s[1:]) / 2
+    pos, rot = space.path.interpolate(mid_s, seg.lo, seg.hi)
+    alpha, tau = seg.curves(mid_s)
+    if seg.frames.pinned is not None:
+        pins = (seg.frames.pinned[:-1] + seg.frames.pinned[1:]) / 2
+        tau = np.where(np.isnan(pins), tau, pins)
+    poses = space.path.platform_poses(pos, rot, tau)
+    worst = space.evaluate(poses, alpha[:, None])[1][:, 0]
+    return np.flatnonzero(worst < 0)
+
+
+def to_samples(space: StateSpace, seg: SegmentKnots):
+    """alpha and tau (each (hi - lo,)) at the segment's samples, from its knots (the
+    file's torsion where pinned)."""
+    path = space.path
+    a_s, t_s = store.empty(seg.hi - seg.lo), store.empty(seg.hi - seg.lo)
+    for a, b in store.chunks(seg.lo, seg.hi):
+        alpha, tau = seg.curves(path.s[a:b])
+        if path.pinned is not None:
+            tau = np.where(np.isnan(path.pinned[a:b]), tau, path.pinned[a:b])
+        a_s[a - seg.lo:b - seg.lo], t_s[a - seg.lo:b - seg.lo] = alpha, tau
+    return a_s, t_s
+
+
+def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None) -> np.ndarray:
+    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,));
+    ``progress(row)`` hears each chunk's end."""
+    out = []
+    for a, b in store.chunks(lo, hi):
+        poses = space.path.sample_poses(a, b, tau[a - lo:b - lo])
+        worst = space.evaluate(poses, alpha[a - lo:b - lo, None])[1]
+        out.append(a - lo + np.flatnonzero(worst[:, 0] < 0))
+        if progress:
+            progress(b)
+    return np.concatenate(out) if out else np.zeros(0, dtype=int)
+
+
+def _split_points(seg: SegmentKnots, s_samples, bad, bad_mid) -> np.ndarray:
+    """Knot intervals to bisect: those whose midpoint fails, and those around a failing
+    sample."""
+    around = np.searchsorted(seg.s, s_samples[bad], side="right") - 1
+    around = around[(around >= 0) & (around < len(seg.s) - 1)]
+    return np.union1d(bad_mid, around)
+
+
+def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: int, alpha_ends, sign: float,
+                    passing: Callable[[int], Callable[[int], None]]):
+    """Solve samples lo..hi-1 and repair it: the smoothed knots and, should they fail
+    somewhere, the DP's own; bisect what fails (the DP's choice) and solve again.
+    ``passing(k)`` gives the progress callback of the k-th pass over the samples.
+    Returns the segment that fails least (the smoothed one on a tie) and its alpha and
+    tau at the samples."""
+    extra = np.zeros(0)
+    passes = 0
+    s_segment = space.path.s[lo:hi]
+    for round_ in range(settings.repair_rounds + 1):
+        candidates = []
+        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, sign):
+            a_s, t_s = to_samples(space, seg)
+            bad = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
+            passes += 1
+            bad_mid = failing_midpoints(space, seg)
+            candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
+            if candidates[-1][0] == 0:
+                break
+        _, seg, a_s, t_s, bad, bad_mid = candidates[-1]
+        split = _split_points(seg, s_segment, bad, bad_mid)
+        hopeless = not seg.summary.feasible.all()
+        if split.size == 0 or hopeless or round_ == settings.repair_rounds:
+            break
+        extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
+    _, seg, a_s, t_s, _, _ = min(candidates, key=lambda c: c[0])
+    return seg, a_s, t_s

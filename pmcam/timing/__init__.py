@@ -1,0 +1,111 @@
+"""Time parameterisation: the seven actuators follow the resolved path within their
+velocity, acceleration and jerk limits and the commanded feed.
+
+Units: seconds; actuator positions in the machine length unit, velocities per second,
+accelerations per second squared, jerks per second cubed; feeds in length units per
+minute (the CAM convention) and converted to per second inside.
+
+The way through the package:
+
+- :mod:`~pmcam.timing.cutting`: a cutting segment's actuator spline, densified where the
+  TCP strays from the path, with its feed;
+- :mod:`~pmcam.timing.stretch`: a path timed from rest to rest, stopping at corners;
+- :mod:`~pmcam.timing.topp`: TOPP-RA's velocity- and acceleration-limited optimum;
+- :mod:`~pmcam.timing.jerk`: the jerk-limited profile below it (a linear program);
+- :mod:`~pmcam.timing.sampling`: the profile sampled at the output rate, limits checked;
+- :mod:`~pmcam.timing.positioning`: moves from rest, between segments and back;
+- :mod:`~pmcam.timing.feed`: where the feed was not held and why;
+- :mod:`~pmcam.timing.results`: settings and result types.
+
+:func:`time_plan` times a whole plan, rest to rest.
+"""
+
+from __future__ import annotations
+
+
+from .. import store
+from ..errors import RefusedError
+from ..machine import Machine
+from ..resolve import Resolution
+from ..rest import rest_actuators
+from ..toolpath import Toolpath
+from .cutting import time_cut
+from .feed import feed_report, merge_reductions
+from .positioning import check_move, positioning, ruckig_move
+from .results import MoveReport, Samples, Timed, TimingResult, TimingSettings
+from .stretch import corners, time_path
+
+__all__ = ["time_plan", "TimingSettings", "TimingResult", "Timed", "Samples", "MoveReport", "time_path",
+           "ruckig_move", "check_move", "corners"]
+
+
+class _Plan:
+    """The parts of a plan as they are timed, one after the other."""
+
+    def __init__(self, machine: Machine, settings: TimingSettings, resolution: Resolution):
+        self.machine, self.settings, self.resolution = machine, settings, resolution
+        self.parts: list[Samples] = []
+        self.moves: list[MoveReport] = []
+        self.warnings: list[str] = []
+        self.cut_time = self.cut_opt = self.at_feed_time = self.max_dev = 0.0
+        self.reductions = []
+        self.densified = 0
+
+    def position(self, start, from_row, end, to_row):
+        """A positioning move between configurations (actuators, pose, alpha) at rows
+        from_row and to_row (0-based; None: rest)."""
+        source = "the rest configuration" if from_row is None else f"row {from_row + 1}"
+        target = "rest" if to_row is None else f"row {to_row + 1}"
+        label = f"the positioning move from {source} to {target}"
+        move, replaced, optimum = positioning(self.machine, *start, *end, self.settings,
+                                              self.resolution.settings, label)
+        self.parts.append(move)
+        self.moves.append(MoveReport("positioning", from_row, to_row, float(move.t[-1]), optimum, replaced))
+        if replaced:
+            self.warnings.append(f"{label} would leave the workspace in joint space; it follows a path "
+                                 "through feasible poses instead")
+
+    def cut(self, toolpath: Toolpath, lo: int, hi: int):
+        timed, dev, added = time_cut(self.machine, toolpath, self.resolution, lo, hi, self.settings)
+        store.release()
+        self.max_dev = max(self.max_dev, dev)
+        self.densified += added
+        self.parts.append(timed.samples)
+        self.cut_time += timed.duration
+        self.cut_opt += timed.optimum
+        self.moves.append(MoveReport("cut", lo, hi - 1, timed.duration, timed.optimum))
+        share, reds = feed_report(timed)
+        self.at_feed_time += share * timed.duration
+        self.reductions.extend(reds)
+
+    def at(self, row: int):
+        r = self.resolution
+        return r.actuators[row], r.poses[row], r.alpha[row]
+
+
+def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
+              settings: TimingSettings | None = None, progress=None) -> TimingResult:
+    """Every cutting segment and every positioning move, rest to rest.
+    ``progress(fraction)`` hears the share of rows timed, after each segment."""
+    settings = settings or TimingSettings()
+    if not resolution.ok:
+        raise RefusedError("the path was not resolved feasibly; nothing to time")
+    rest = (rest_actuators(machine), machine.rest_pose, machine.rest_alpha)
+    plan = _Plan(machine, settings, resolution)
+    current, current_row = rest, None
+    for seg in resolution.segments:
+        lo, hi = seg.lo, seg.hi
+        plan.position(current, current_row, plan.at(lo), lo)
+        if hi - lo >= 2:
+            plan.cut(toolpath, lo, hi)
+        current, current_row = plan.at(hi - 1), hi - 1
+        if progress:
+            progress(hi / len(toolpath))
+    plan.position(current, current_row, rest, None)
+    samples = Samples.concatenate(plan.parts)
+    if plan.max_dev > settings.tolerance:
+        raise RefusedError(f"the TCP leaves the programmed path by {plan.max_dev:.3g} "
+                           f"(tolerance {settings.tolerance:g}) even after densifying the path")
+    return TimingResult(samples, plan.moves, float(samples.t[-1]), plan.cut_time, plan.cut_opt,
+                        plan.at_feed_time / plan.cut_time if plan.cut_time > 0 else 1.0,
+                        merge_reductions(plan.reductions), plan.max_dev, plan.densified, plan.warnings)

@@ -1,0 +1,195 @@
+"""Timing one path from rest to rest: corners, stretches, and the limit checks that
+tighten the jerk program where a sample exceeds a limit.
+
+At the corners of the path (its actuator chords turn by more than CORNER_DEG) the
+machine stops, and each stretch between them has its own actuator spline: one spline
+through a corner would ring, its third derivative large for several knots on either
+side. Each stretch: TOPP-RA's optimum (:mod:`pmcam.timing.topp`), the jerk program below
+it (:mod:`pmcam.timing.jerk`), samples of the exact profile
+(:mod:`pmcam.timing.sampling`) checked against every limit by finite differences; a
+limit that a sample exceeds is tightened around it and the program solved again; the
+last resort slows the whole stretch uniformly (velocity by c, acceleration by c^2, jerk
+by c^3). Units: seconds, the machine length unit, feeds per second; k gridpoints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import store
+from ..errors import RefusedError
+from ..machine import Machine
+from .jerk import jerk_limited_pieces
+from .results import Samples, Timed, TimingSettings
+from .sampling import DEGENERATE, Degenerate, actuator_samples, sample_pieces
+from .topp import binding_limits, optimum_duration, toppra, toppra_failure
+
+CORNER_DEG = 20.0       # a turn of the actuator path's chords beyond this is a corner
+#: A stretch gets at least this many gridpoints (resampled along its own spline).
+MIN_GRIDPOINTS = 8
+#: Rounds of tightening the limits a sample exceeds, then of slowing the stretch uniformly.
+TIGHTEN_ROUNDS, SLOW_ROUNDS = 6, 20
+#: A tightened limit is set to this share of what the sample needed; slowing overshoots by 1 %.
+TIGHTEN_SHARE, SLOW_EXTRA = 0.97, 1.01
+#: A sample counts as at the feed when the TCP runs at this share of it or faster.
+AT_FEED = 0.99
+
+
+def corners(q) -> np.ndarray:
+    """Interior sample indices (of q (k, 7)) where the actuator path turns by more than
+    CORNER_DEG between consecutive chords: corners of the programmed path, which a
+    cubic spline through them would round with a ringing third derivative on either side."""
+    if len(q) < 3:
+        return np.zeros(0, dtype=int)
+    chord = np.diff(q, axis=0)
+    norm = np.linalg.norm(chord, axis=1)
+    moving = norm > 1e-12 * max(norm.max(), 1e-300)
+    u = chord / np.where(moving, norm, 1.0)[:, None]
+    cos = np.einsum("ij,ij->i", u[:-1], u[1:])
+    turn = moving[:-1] & moving[1:] & (cos < math.cos(math.radians(CORNER_DEG)))
+    return np.flatnonzero(turn) + 1
+
+
+def pieces_at_corners(s, q) -> list[tuple[int, int]]:
+    """(start, stop) sample ranges between corners (each corner in both), or one range."""
+    cut = np.concatenate([[0], corners(q), [len(s) - 1]])
+    return [(int(a), int(b) + 1) for a, b in zip(cut[:-1], cut[1:])]
+
+
+def _at_least(count, s, q, sigma, feed, rows):
+    """A stretch with fewer than ``count`` samples, resampled evenly in s along its own
+    spline (a line through two samples), so that TOPP-RA has gridpoints between its
+    rests; feed: the stretch's slowest."""
+    if len(s) >= count:
+        return s, q, sigma, feed, rows
+    from scipy.interpolate import CubicSpline
+    fine = np.linspace(s[0], s[-1], count)
+    return (fine, CubicSpline(s, q)(fine) if len(s) > 2 else q[0] + np.outer((fine - s[0]) / (s[-1] - s[0]), q[-1] - q[0]),
+            np.interp(fine, s, sigma), np.full(count, np.min(feed[1:]) if len(feed) > 1 else feed[0]),
+            np.interp(fine, s, rows))
+
+
+def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
+    """Time-parameterise one path: s (k,) increasing, q (k, 7) actuators, sigma (k,) TCP
+    arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
+    none), rows (k,) toolpath rows of the samples (for reports).
+
+    At the path's corners (:func:`corners`) the machine stops: each stretch between them
+    has its own actuator spline and is timed from rest to rest (:func:`time_stretch`)."""
+    parts = [time_stretch(machine, *_at_least(MIN_GRIDPOINTS, s[a:b], q[a:b], sigma[a:b] - sigma[a],
+                                              feed[a:b], rows[a:b]), settings)
+             for a, b in pieces_at_corners(s, q)]
+    if len(parts) == 1:
+        return parts[0]
+    offsets = np.concatenate([[0.0], np.cumsum([p.grid_s[-1] for p in parts])])
+    total = sum(p.duration for p in parts)
+
+    def joined(name):             # the corner gridpoint appears once
+        return np.concatenate([getattr(p, name)[(1 if i else 0):] for i, p in enumerate(parts)])
+    return Timed(Samples.concatenate([p.samples for p in parts]), sum(p.optimum for p in parts), total,
+                 np.concatenate([p.grid_s[(1 if i else 0):] + offsets[i] for i, p in enumerate(parts)]),
+                 joined("grid_sd"), joined("grid_rows"), joined("binding"),
+                 sum(p.executed_at_feed * p.duration for p in parts) / max(total, 1e-300),
+                 np.unique(np.concatenate([p.executed_slow_rows for p in parts])))
+
+
+def _degenerate_failure(rows, duration, optimum) -> RefusedError:
+    first, last = rows[0], rows[-1]
+    where = (f"of rows {int(first) + 1}-{int(last) + 1}" if np.isfinite(first) and np.isfinite(last)
+             else "of a positioning move")
+    return RefusedError(f"the jerk-limited profile {where} would take {duration:.4g} s, more than "
+                        f"{DEGENERATE:g} times the velocity- and acceleration-limited {optimum:.4g} s: "
+                        "the jerk program degenerated; nothing was planned")
+
+
+class _Stretch:
+    """One stretch's spline, limits and the sampling of its jerk-limited profile."""
+
+    def __init__(self, machine: Machine, s0, q, sigma, feed, rows, settings: TimingSettings):
+        import toppra as ta
+        from scipy.interpolate import CubicSpline
+        ta.setup_logging("WARNING")
+        self.machine, self.s0, self.feed, self.rows, self.settings = machine, s0, feed, rows, settings
+        act = machine.actuators
+        self.path = ta.SplineInterpolator(s0, np.column_stack([q, sigma]))
+        self.cspl = CubicSpline(s0, q)            # the same spline as toppra's, with its third derivative
+        amax = act.acceleration_max * settings.margin
+        self.optimum = optimum_duration(machine, self.path, s0, feed)
+        instance, self.sd = toppra(self.path, s0, feed, act.velocity_max * settings.margin, amax)
+        if self.sd is None:
+            raise toppra_failure(machine, instance, self.path, s0, rows)
+        self.binding = binding_limits(machine, self.path, s0, self.sd, feed, settings.margin)
+        n = len(s0)
+        self.limits = (self.sd ** 2, np.tile(amax, (n, 1)), np.tile(act.jerk_max * settings.margin, (n, 1)))
+        # A profile far slower than the optimum is a degenerate program, not a plan (and
+        # sampling it would ask for billions of samples).
+        self.longest = DEGENERATE * max(self.optimum, 1.0 / settings.rate)
+
+    def pieces(self):
+        xbar, acc, jerk = self.limits
+        return jerk_limited_pieces(self.cspl, self.s0, xbar, acc, jerk, self.settings.jerk_iterations,
+                                   self.settings.lp_window)
+
+    def sampled(self, pieces, slow=1.0):
+        """(t, s, s_dot, s_ddot) and (position, velocity, acceleration, ratios)."""
+        try:
+            profile = sample_pieces(pieces, self.settings.rate, slow, self.longest)
+        except Degenerate as exc:
+            raise _degenerate_failure(self.rows, exc.duration, self.optimum) from None
+        return profile, actuator_samples(self.machine, self.path, *profile[1:], self.settings.rate)
+
+    def tighten(self, s_t, ratios) -> bool:
+        """Tighten each limit that a sample exceeds at the gridpoints on either side of it;
+        False where no sample exceeds any."""
+        over = np.concatenate([a + np.flatnonzero(ratios[a:b].max(axis=1) > 1.0)
+                               for a, b in store.chunks(0, len(ratios))])
+        if over.size == 0:
+            return False
+        k = np.clip(np.searchsorted(self.s0, s_t[over]), 1, len(self.s0) - 1)
+        for col, limit in enumerate(self.limits):
+            hit = ratios[over, col] > 1.0
+            f = TIGHTEN_SHARE / ratios[over, col][hit]
+            for kk in (k[hit] - 1, k[hit]):
+                np.minimum.at(limit, kk, limit[kk] * (f ** 2 if col == 0 else f[:, None]))
+        return True
+
+    def feed_share(self, s_t, sd_t):
+        """The samples' rows (N,), the share of samples at the commanded feed and the rows
+        (0-based) of those below it."""
+        grid_rows = np.asarray(self.rows, dtype=float)
+        row = store.empty(len(s_t))
+        at_feed, slow = 0, []
+        for a, b in store.chunks(0, len(s_t)):
+            row[a:b] = np.interp(s_t[a:b], self.s0, grid_rows)
+            speed = self.path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
+            k = np.clip(np.searchsorted(self.s0, s_t[a:b], side="left"), 1, len(self.s0) - 1)
+            fed = np.isfinite(self.feed[k])
+            fast = fed & (speed >= AT_FEED * self.feed[k])
+            at_feed += int(fast.sum())
+            slow.append(np.floor(np.interp(s_t[a:b][~fast & fed], self.s0, grid_rows) + 1e-9).astype(int))
+        share = at_feed / len(s_t) if len(s_t) else 1.0
+        return row, share, np.unique(np.concatenate(slow or [np.zeros(0, int)]))
+
+
+def time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
+    """Time one stretch of path without corners, from rest to rest (the arguments of
+    :func:`time_path`; module docstring)."""
+    st = _Stretch(machine, s - s[0], q, sigma, feed, rows, settings)
+    for _ in range(TIGHTEN_ROUNDS):
+        pieces = st.pieces()
+        (t, s_t, sd_t, sdd_t), (position, velocity, acceleration, ratios) = st.sampled(pieces)
+        if not st.tighten(s_t, ratios):
+            break
+    else:
+        c = 1.0
+        for _ in range(SLOW_ROUNDS):
+            c *= max(ratios[:, 0].max(), math.sqrt(ratios[:, 1].max()), ratios[:, 2].max() ** (1 / 3)) * SLOW_EXTRA
+            (t, s_t, sd_t, sdd_t), (position, velocity, acceleration, ratios) = st.sampled(pieces, c)
+            if ratios.max() <= 1.0:
+                break
+    row, share, slow_rows = st.feed_share(s_t, sd_t)
+    samples = Samples(t, position, velocity, acceleration, row)
+    return Timed(samples, st.optimum, float(t[-1]), st.s0, st.sd, np.asarray(rows, dtype=float), st.binding,
+                 share, slow_rows)

@@ -1,0 +1,163 @@
+"""The CSV toolpath reader (spec/interfaces.md, "CSV").
+
+A header row names the columns, in any order, case-insensitive; ``#`` starts a comment
+line. Positions are scaled to the machine unit; angles (degrees in the file) become rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import store
+from ..errors import ToolpathError
+from .model import Toolpath
+from .rows import Rows, converted, stacked, unit_rows
+
+_ORIENT_AXIS = ("i", "j", "k")
+_ORIENT_EULER = ("phi", "theta", "psi")
+_KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsion"}
+_MOTION = {"cut": False, "g1": False, "g01": False, "rapid": True, "g0": True, "g00": True}
+
+
+@dataclass(frozen=True)
+class _Header:
+    line: int                   # file line of the header
+    index: dict                 # column name -> 0-based field index
+    orient: tuple               # _ORIENT_AXIS or _ORIENT_EULER
+    numeric: list               # numeric columns in reading order
+
+    @property
+    def width(self) -> int:
+        return len(self.index)
+
+
+def _split(text: str):
+    """Fields of a CSV line and the 0-based character column where each starts."""
+    fields = text.split(",")
+    starts, pos = [], 0
+    for f in fields:
+        starts.append(pos)
+        pos += len(f) + 1
+    return fields, starts
+
+
+def _content_lines(handle):
+    """(line number, text) of the lines that are neither blank nor comments."""
+    for lineno, raw in enumerate(handle, start=1):
+        text = raw.rstrip("\r\n")
+        if text.strip() and not text.lstrip().startswith("#"):
+            yield lineno, text
+
+
+def _parse_header(source: str, line: int, header: str) -> _Header:
+    fields, starts = _split(header)
+    names = [f.strip().lower() for f in fields]
+    index = {}
+    for col, name in enumerate(names):
+        if name not in _KNOWN:
+            raise ToolpathError(source, line, starts[col] + 1,
+                                f"unknown column {fields[col].strip()!r} (known: x, y, z, i, j, k, "
+                                "phi, theta, psi, feed, motion, torsion)")
+        if name in index:
+            raise ToolpathError(source, line, starts[col] + 1, f"column {name!r} appears twice")
+        index[name] = col
+    for name in ("x", "y", "z"):
+        if name not in index:
+            raise ToolpathError(source, line, None, f"missing column {name!r}")
+    has_axis = [n for n in _ORIENT_AXIS if n in index]
+    has_euler = [n for n in _ORIENT_EULER if n in index]
+    if has_axis and has_euler:
+        second = max(index[has_axis[0]], index[has_euler[0]])
+        raise ToolpathError(source, line, starts[second] + 1,
+                            "both orientation forms given (i, j, k and phi, theta, psi): use one")
+    if not has_axis and not has_euler:
+        raise ToolpathError(source, line, None,
+                            "missing orientation columns: give i, j, k (tool axis) or phi, theta, psi")
+    orient = _ORIENT_AXIS if has_axis else _ORIENT_EULER
+    for name in orient:
+        if name not in index:
+            raise ToolpathError(source, line, None, f"missing column {name!r}")
+    if "torsion" in index and not has_axis:
+        raise ToolpathError(source, line, starts[index["torsion"]] + 1,
+                            "a torsion column goes with i, j, k input only (phi, theta, psi fix it)")
+    numeric = ["x", "y", "z", *orient] + [n for n in ("feed", "torsion") if n in index]
+    return _Header(line, index, orient, numeric)
+
+
+class _RowParser:
+    """Appends one data line's values to the columns, or raises naming line and column."""
+
+    def __init__(self, source: str, header: _Header, columns: dict):
+        self.source, self.header, self.columns = source, header, columns
+        self.feed_now = math.nan
+
+    def number(self, lineno, col, name, cell) -> float:
+        if name in ("feed", "torsion") and cell == "":
+            return self.feed_now if name == "feed" else math.nan
+        try:
+            value = float(cell)
+        except ValueError:
+            raise ToolpathError(self.source, lineno, col + 1, f"{cell!r} is not a number (column {name})") from None
+        if not math.isfinite(value):
+            raise ToolpathError(self.source, lineno, col + 1, f"{cell} is not a finite number (column {name})")
+        if name == "feed":
+            if value <= 0:
+                raise ToolpathError(self.source, lineno, col + 1, f"feed must be positive, got {cell}")
+            self.feed_now = value
+        return value
+
+    def row(self, lineno: int, text: str) -> None:
+        h, columns = self.header, self.columns
+        fields, starts = _split(text)
+        if len(fields) != h.width:
+            raise ToolpathError(self.source, lineno, None,
+                                f"expected {h.width} fields as in the header (line {h.line}), got {len(fields)}")
+        for name in h.numeric:
+            col = h.index[name]
+            columns[name].append(self.number(lineno, starts[col], name, fields[col].strip()))
+        if h.orient is _ORIENT_AXIS:
+            i, j, k = (columns[n][-1] for n in _ORIENT_AXIS)
+            if i * i + j * j + k * k < 1e-24:
+                raise ToolpathError(self.source, lineno, starts[h.index["i"]] + 1, "zero tool axis (i, j, k = 0, 0, 0)")
+        motion = h.index.get("motion")
+        if motion is not None:
+            word = fields[motion].strip().lower()
+            if word not in _MOTION:
+                raise ToolpathError(self.source, lineno, starts[motion] + 1,
+                                    f"motion must be cut, rapid, G1 or G0, got {fields[motion].strip()!r}")
+            columns["rapid"].append(_MOTION[word])
+        else:
+            columns["rapid"].append(False)
+        columns["lines"].append(lineno)
+
+
+def read_csv(handle, source: str, scale: float, rows: Rows):
+    """Read a CSV toolpath from an open text handle; lengths times ``scale`` (file unit to
+    machine unit)."""
+    lines = _content_lines(handle)
+    first = next(lines, None)
+    if first is None:
+        raise ToolpathError(source, None, None, "empty toolpath: no header row and no data")
+    header = _parse_header(source, *first)
+    parser = _RowParser(source, header, rows.columns([*header.numeric, "rapid", "lines"],
+                                                     {"rapid": "b", "lines": "q"}))
+    for lineno, text in lines:
+        parser.row(lineno, text)
+        rows.row_done()
+    if not rows.count:
+        raise ToolpathError(source, header.line, None, "empty toolpath: a header but no data rows")
+    columns = rows.finish()
+    positions = stacked(columns, "xyz", lambda v: v * scale)
+    axes = euler = torsion = None
+    if header.orient is _ORIENT_AXIS:
+        axes = stacked(columns, _ORIENT_AXIS, unit_rows)
+        if "torsion" in columns:
+            torsion = converted(columns["torsion"], np.radians)
+    else:
+        euler = stacked(columns, _ORIENT_EULER, np.radians)
+    feed = converted(columns["feed"], lambda v: v * scale) if "feed" in columns else store.full(rows.count, np.nan)
+    return Toolpath(source, positions, axes, euler, torsion, feed,
+                    converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"])

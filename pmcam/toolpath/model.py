@@ -1,0 +1,54 @@
+"""The toolpath model: n rows of tool (TCP) poses in the workpiece frame (shapes and
+units in :mod:`pmcam.toolpath`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..machine import LENGTH_UNITS_M, Machine
+
+
+@dataclass(frozen=True)
+class Toolpath:
+    source: str
+    positions: np.ndarray
+    axes: np.ndarray | None
+    euler: np.ndarray | None
+    torsion: np.ndarray | None
+    feed: np.ndarray
+    rapid: np.ndarray
+    lines: np.ndarray
+    warnings: tuple[str, ...] = field(default=())
+
+    def __len__(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def five_axis(self) -> bool:
+        """True when the torsion about the tool axis is free for the planner to choose
+        (the one predicate for five-axis input)."""
+        return self.axes is not None
+
+    def segments(self) -> list[tuple[int, int]]:
+        """(lo, hi) row ranges of the cutting segments: a rapid row starts a new one."""
+        starts = np.flatnonzero(self.rapid)
+        bounds = sorted(set([0, *starts.tolist(), len(self)]))
+        return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    @classmethod
+    def of_tool_frames(cls, source: str, positions: np.ndarray, euler: np.ndarray) -> "Toolpath":
+        """A six-axis path of n tool frames (positions (n, 3), ZYZ angles (n, 3) rad, in
+        the workpiece frame) with no feed, all cutting, rows numbered from 0 (a planned
+        positioning move)."""
+        n = len(positions)
+        return cls(source=source, positions=positions, axes=None, euler=euler, torsion=None,
+                   feed=np.full(n, np.nan), rapid=np.zeros(n, dtype=bool), lines=np.arange(n))
+
+
+def unit_scale(units: str | None, machine: Machine) -> float:
+    """Factor from toolpath length unit to the machine's (None: the machine's own)."""
+    if units is None:
+        return 1.0
+    return LENGTH_UNITS_M[units] / LENGTH_UNITS_M[machine.length_unit]

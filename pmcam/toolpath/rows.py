@@ -1,0 +1,65 @@
+"""Rows parsed from a toolpath file into typed arrays, moved to :mod:`pmcam.store` a chunk
+at a time (on disk for long files), and the column transforms applied a chunk at a time.
+No frames or units: values are as the file gives them."""
+
+from __future__ import annotations
+
+import os
+from array import array
+
+import numpy as np
+
+from .. import store
+
+_DTYPES = {"d": np.float64, "b": np.int8, "q": np.int64}
+
+
+class Rows:
+    """Values parsed row by row into compact typed arrays, moved every chunk of rows
+    (``store.LIMITS.chunk_rows``) into :class:`pmcam.store.Builder` s, so a long file goes
+    to disk as it is read."""
+
+    def __init__(self, handle, progress=None):
+        self.handle, self.progress = handle, progress
+        self.size = os.fstat(handle.fileno()).st_size
+        self.count = 0
+
+    def columns(self, names, typecodes=None):
+        """Start the named columns (typecodes of :mod:`array`, default "d"); their arrays."""
+        typecodes = typecodes or {}
+        self.codes = {n: typecodes.get(n, "d") for n in names}
+        self.values = {n: array(c) for n, c in self.codes.items()}
+        self.built = {n: store.Builder((), _DTYPES[c]) for n, c in self.codes.items()}
+        return self.values           # (the same dict as its arrays move to the store)
+
+    def row_done(self):
+        self.count += 1
+        if self.count % store.LIMITS.chunk_rows == 0:
+            self._flush()
+
+    def _flush(self):
+        for n, code in self.codes.items():
+            self.built[n].append(np.frombuffer(self.values[n], dtype=_DTYPES[code]))
+            self.values[n] = array(code)
+        if self.progress and self.size:          # the byte position of the buffered reader
+            self.progress(min(1.0, self.handle.buffer.tell() / self.size))
+
+    def finish(self) -> dict:
+        self._flush()
+        return {n: b.finish() for n, b in self.built.items()}
+
+
+def stacked(columns: dict, names, transform=lambda v: v) -> np.ndarray:
+    """(n, len(names)) array of the named columns, ``transform`` applied a chunk at a time."""
+    return store.computed((len(columns[names[0]]), len(names)),
+                          lambda a, b: transform(np.column_stack([columns[c][a:b] for c in names])))
+
+
+def converted(values: np.ndarray, transform, dtype=float) -> np.ndarray:
+    """``transform(values)`` computed a chunk at a time."""
+    return store.computed(values.shape, lambda a, b: transform(values[a:b]), dtype)
+
+
+def unit_rows(v):
+    """Rows of v (k, 3) scaled to unit length."""
+    return v / np.linalg.norm(v, axis=1)[:, None]
