@@ -11,6 +11,13 @@ from pmcam.rest import load_machine
 SAMPLES = Path(__file__).parent.parent / "samples"
 
 
+def write_file(tmp_path, text: str, name: str = "input.txt") -> Path:
+    """``text`` written to ``tmp_path / name``; the path."""
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
 @pytest.fixture(scope="session")
 def seed():
     return load_machine("seed")

@@ -8,11 +8,7 @@ from pmcam.frames import poses_to_transforms
 from pmcam.machine import Machine
 from pmcam.rest import load_machine
 
-
-def write(tmp_path, text, name="machine.toml"):
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+from conftest import write_file
 
 
 def test_seed_carries_the_papers_design(seed):
@@ -31,14 +27,14 @@ def test_seed_dm_is_seed_in_decimetres(seed):
 
 
 def test_user_file_inherits_what_it_leaves_out(tmp_path, seed):
-    m = Machine.from_toml(write(tmp_path, 'name = "mine"\n[tool]\nfeed_default = 120.0\n'))
+    m = Machine.from_toml(write_file(tmp_path, 'name = "mine"\n[tool]\nfeed_default = 120.0\n'))
     assert m.name == "mine" and m.feed_default == 120.0
     assert m.geometry == seed.geometry
     np.testing.assert_array_equal(m.rest_pose, seed.rest_pose)
 
 
 def test_machine_file_round_trips_through_to_toml(tmp_path, seed):
-    again = Machine.from_toml(write(tmp_path, seed.to_toml()))
+    again = Machine.from_toml(write_file(tmp_path, seed.to_toml()))
     assert again.geometry == seed.geometry
     assert again.settings == seed.settings
 
@@ -62,7 +58,7 @@ def test_machine_file_round_trips_through_to_toml(tmp_path, seed):
         "centre-too-short", "min-above-max", "wrong-length", "zero-jerk", "zero-tilt",
         "kappa-above-one", "bad-unit", "table-expected", "infeasible-rest"])
 def test_machine_file_errors_name_the_key_and_file(tmp_path, text, key, words):
-    path = write(tmp_path, text)
+    path = write_file(tmp_path, text)
     with pytest.raises(MachineFileError) as err:
         load_machine(path)
     assert err.value.key == key
@@ -72,13 +68,13 @@ def test_machine_file_errors_name_the_key_and_file(tmp_path, text, key, words):
 
 def test_home_rest_pose_is_refused_because_it_is_singular(tmp_path):
     with pytest.raises(MachineFileError, match="sigma_min_ja = 0 "):
-        load_machine(write(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n'))
+        load_machine(write_file(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n'))
 
 
 def test_parsing_is_pure_and_the_rest_is_checked_where_a_machine_is_loaded(tmp_path):
     """Machine.from_toml only parses (a singular rest parses); load_machine, which every
     command uses, refuses it naming rest.pose."""
-    path = write(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n')
+    path = write_file(tmp_path, '[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n')
     assert Machine.from_toml(path).rest_pose[2] == 2.0
     with pytest.raises(MachineFileError) as err:
         load_machine(path)
@@ -87,13 +83,13 @@ def test_parsing_is_pure_and_the_rest_is_checked_where_a_machine_is_loaded(tmp_p
 
 def test_invalid_toml_and_missing_file(tmp_path):
     with pytest.raises(MachineFileError, match="not valid TOML"):
-        Machine.from_toml(write(tmp_path, "name = \n"))
+        Machine.from_toml(write_file(tmp_path, "name = \n"))
     with pytest.raises(MachineFileError, match="no such machine file"):
         load_machine(tmp_path / "absent.toml")
 
 
 def test_tool_and_workpiece_frames_round_trip(tmp_path):
-    m = Machine.from_toml(write(tmp_path, """
+    m = Machine.from_toml(write_file(tmp_path, """
 [tool]
 tcp_offset = [0.0, 0.05, -0.3]
 zyz_deg = [30.0, 40.0, -20.0]

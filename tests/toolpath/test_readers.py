@@ -7,15 +7,11 @@ import pytest
 from pmcam.errors import ToolpathError
 from pmcam.toolpath import read_toolpath
 
-
-def write(tmp_path, text, name="path.csv"):
-    path = tmp_path / name
-    path.write_text(text)
-    return path
+from conftest import write_file
 
 
 def test_csv_columns_in_any_order_and_case_with_comments(tmp_path, seed):
-    path = write(tmp_path, "# a comment\nK,j,I,Z,y,X,Feed,Motion\n"
+    path = write_file(tmp_path, "# a comment\nK,j,I,Z,y,X,Feed,Motion\n"
                            "1,0,0,2.0,0.1,0.2,30,G0\n# inside\n\n0,1,1,2.1,0.0,0.1,,cut\n")
     tp = read_toolpath(path, seed)
     assert len(tp) == 2 and tp.five_axis
@@ -27,19 +23,19 @@ def test_csv_columns_in_any_order_and_case_with_comments(tmp_path, seed):
 
 
 def test_csv_euler_input_is_six_axis_in_radians(tmp_path, seed):
-    tp = read_toolpath(write(tmp_path, "x,y,z,phi,theta,psi\n0,0,2,10,20,30\n"), seed)
+    tp = read_toolpath(write_file(tmp_path, "x,y,z,phi,theta,psi\n0,0,2,10,20,30\n"), seed)
     assert not tp.five_axis
     np.testing.assert_allclose(tp.euler, np.radians([[10, 20, 30]]))
 
 
 def test_units_convert_lengths_and_feed_to_the_machine_unit(tmp_path, seed):
-    tp = read_toolpath(write(tmp_path, "x,y,z,i,j,k,feed\n1,2,3,0,0,1,600\n"), seed, units="cm")
+    tp = read_toolpath(write_file(tmp_path, "x,y,z,i,j,k,feed\n1,2,3,0,0,1,600\n"), seed, units="cm")
     np.testing.assert_allclose(tp.positions, [[10.0, 20.0, 30.0]])
     assert tp.feed[0] == pytest.approx(6000.0)
 
 
 def test_torsion_column_pins_the_torsion(tmp_path, seed):
-    tp = read_toolpath(write(tmp_path, "x,y,z,i,j,k,torsion\n0,0,2,0,0,1,-40\n0,0,2,0,0,1,\n"), seed)
+    tp = read_toolpath(write_file(tmp_path, "x,y,z,i,j,k,torsion\n0,0,2,0,0,1,-40\n0,0,2,0,0,1,\n"), seed)
     assert tp.torsion[0] == pytest.approx(math.radians(-40)) and math.isnan(tp.torsion[1])
 
 
@@ -63,7 +59,7 @@ def test_torsion_column_pins_the_torsion(tmp_path, seed):
         "no-orientation", "field-count", "bad-motion", "unknown-column", "negative-feed",
         "header-only", "empty-file", "comments-only"])
 def test_csv_errors_name_file_line_and_column(tmp_path, seed, text, where, message):
-    path = write(tmp_path, text)
+    path = write_file(tmp_path, text)
     with pytest.raises(ToolpathError) as err:
         read_toolpath(path, seed)
     assert str(err.value).startswith(f"{path}{where}")
@@ -97,7 +93,7 @@ GOTO/9,9,9
 
 
 def test_apt_reads_motion_feed_units_and_continuations(tmp_path, seed):
-    path = write(tmp_path, APT, "path.apt")
+    path = write_file(tmp_path, APT, "path.apt")
     tp = read_toolpath(path, seed)                                # UNITS/INCHES from the file
     assert len(tp) == 3 and tp.five_axis
     np.testing.assert_allclose(tp.positions[0], np.array([1.0, 2.0, 3.0]) * 25.4)
@@ -111,7 +107,7 @@ def test_apt_reads_motion_feed_units_and_continuations(tmp_path, seed):
 
 
 def test_apt_units_option_overrides_the_file_with_a_warning(tmp_path, seed):
-    path = write(tmp_path, APT, "path.apt")
+    path = write_file(tmp_path, APT, "path.apt")
     tp = read_toolpath(path, seed, units="mm")
     np.testing.assert_allclose(tp.positions[0], [1.0, 2.0, 3.0])
     assert tp.warnings[-1] == f"{path}: the file says UNITS in in, --units mm given: using mm"
@@ -126,7 +122,7 @@ def test_apt_units_option_overrides_the_file_with_a_warning(tmp_path, seed):
     ("$$ nothing\nFINI\n", ": ", "empty toolpath: no GOTO statements"),
 ], ids=["goto-count", "goto-number", "goto-zero-axis", "fedrat", "open-continuation", "no-goto"])
 def test_apt_errors_name_file_line_and_column(tmp_path, seed, text, where, message):
-    path = write(tmp_path, text, "bad.apt")
+    path = write_file(tmp_path, text, "bad.apt")
     with pytest.raises(ToolpathError) as err:
         read_toolpath(path, seed)
     assert str(err.value).startswith(f"{path}{where}")
