@@ -41,7 +41,10 @@ def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
     machine, toolpath = options.inputs.load(toolpath_path)
     resolution = resolve(machine, toolpath, options.resolution, compare=False)
     if options.all_rows:
-        rows = search_rows(StateSpace(machine, resolution.path, options.resolution), np.arange(len(toolpath)))
+        settings = options.resolution
+        finest = (settings.refinements(machine.geometry.r) or [settings])[-1]
+        rows = search_rows(StateSpace(machine, resolution.path, settings), np.arange(len(toolpath)),
+                           StateSpace(machine, resolution.path, finest))
     else:
         rows = resolution.infeasible
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)

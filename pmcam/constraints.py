@@ -16,6 +16,11 @@ Constraints (spec "Workspace constraints"):
 3. ``passive_base_limbK`` / ``passive_platform_limbK``: link to mounting axis angle.
 4. ``det_jtheta5``, ``sigma_min_jtheta``, ``sigma_min_ja``, ``kappa_v``, ``kappa_w`` (Table 1).
 5. ``tilt`` (theta) and ``torsion`` (|phi + psi|).
+6. ``working_mode``: det(J_a) keeps the sign it has at the machine's rest configuration
+   (value: the normalised det(J_a) of :mod:`pmcam.dexterity` times that sign, limit 0).
+   Every feasible state has sigma_min(J_a) >= t > 0, so det(J_a) cannot change sign along
+   a feasible motion: the feasible set falls into two working modes, and a machine that
+   starts at rest only ever reaches the states of its rest's mode.
 
 Where a pose has no real solution the values that need one are NaN; the ``real_*``
 constraints still say by how much it misses.
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -53,6 +59,7 @@ def _build_list() -> tuple[Constraint, ...]:
                ("det_jtheta5", "sigma_min_jtheta", "sigma_min_ja", "kappa_v", "kappa_w"))
     out.append(Constraint("tilt", "<=", "deg"))
     out.append(Constraint("torsion", "<=", "deg"))
+    out.append(Constraint("working_mode", ">=", ""))
     return tuple(out)
 
 
@@ -62,7 +69,9 @@ _SIGN = np.array([1.0 if c.sense == "<=" else -1.0 for c in CONSTRAINTS])
 #: The constraints that depend on the centre-limb angle; every other one is alpha-free.
 ALPHA_DEPENDENT = tuple(CONSTRAINT_INDEX[k] for k in (
     "stroke_min_L6", "stroke_max_L6", "stroke_min_L7", "stroke_max_L7",
-    "passive_platform_limb6", "sigma_min_ja", "kappa_v", "kappa_w"))
+    "passive_platform_limb6", "sigma_min_ja", "kappa_v", "kappa_w", "working_mode"))
+#: The working-mode constraint's index in CONSTRAINTS.
+WORKING_MODE = CONSTRAINT_INDEX["working_mode"]
 ALPHA_FREE = tuple(k for k in range(len(CONSTRAINTS)) if k not in ALPHA_DEPENDENT)
 
 
@@ -89,7 +98,21 @@ def constraint_limits(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
     for limit in (machine.tilt_max, machine.torsion_max):
         limits.append(_degrees(limit))
         scales.append(_degrees(limit))
+    limits.append(0.0)                  # working_mode: the normalised det(J_a), in [-1, 1]
+    scales.append(1.0)
     return np.array(limits), np.array(scales)
+
+
+def machine_mode(machine: Machine) -> float:
+    """The machine's working mode: the sign (+1 or -1) of det(J_a) at its rest
+    configuration (+1 where the rest is singular, which the rest check refuses)."""
+    return _rest_mode(machine.geometry, tuple(machine.rest_pose), float(machine.rest_alpha))
+
+
+@lru_cache(maxsize=64)
+def _rest_mode(geometry, rest_pose: tuple, rest_alpha: float) -> float:
+    det = dexterity_indices(geometry, np.array([rest_pose]), [rest_alpha]).det_ja[0, 0]
+    return -1.0 if det < 0 else 1.0
 
 
 @dataclass(frozen=True)
@@ -137,19 +160,34 @@ class ConstraintValues:
         :func:`worst_free_margin`)."""
         return worst_free_margin(self._normalise(self.free, ALPHA_FREE))
 
-    @property
-    def worst(self) -> np.ndarray:
-        """(n, m) smallest normalised margin: >= 0 exactly where every constraint holds."""
+    def _worst(self, skip=()) -> np.ndarray:
         worst = np.broadcast_to(self.worst_free[:, None], self.alphas.shape)
         for j, k in enumerate(ALPHA_DEPENDENT):
+            if k in skip:
+                continue
             norm = _SIGN[k] * (self.limits[k] - self.dependent[j]) / self.scales[k]
             worst = np.fmin(worst, norm)   # NaN (no real solution): worst_free ranks the miss
         return worst
 
     @property
+    def worst(self) -> np.ndarray:
+        """(n, m) smallest normalised margin: >= 0 exactly where every constraint holds."""
+        return self._worst()
+
+    @property
     def feasible(self) -> np.ndarray:
         """(n, m) every constraint holds."""
         return self.worst >= 0
+
+    @property
+    def worst_either_mode(self) -> np.ndarray:
+        """(n, m) smallest normalised margin of every constraint but the working mode."""
+        return self._worst(skip=(WORKING_MODE,))
+
+    @property
+    def mode(self) -> np.ndarray:
+        """(n, m) working mode of each state: the sign of det(J_a) (0 where undefined)."""
+        return np.sign(self.dexterity.det_ja)
 
     def violations(self, pose: int, angle: int) -> list[dict]:
         """The constraints violated at one (pose, angle): ``{constraint, value, limit}``,
@@ -241,7 +279,8 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
     with np.errstate(invalid="ignore"):
         plat6 = np.degrees(np.arccos(np.clip(along / g.c, -1, 1)))
     dependent = np.stack([solution.L6, solution.L6, solution.L7, solution.L7, plat6,
-                          dex.sigma_min_ja, dex.kappa_v, dex.kappa_w], axis=0)
+                          dex.sigma_min_ja, dex.kappa_v, dex.kappa_w,
+                          machine_mode(machine) * dex.det_ja], axis=0)
     dependent[:, ~real] = np.nan
     limits, scales = constraint_limits(machine)
     return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex)

@@ -8,6 +8,11 @@ For n poses at m centre-limb angles each, every index is an (n, m) array:
 - ``sigma_min_ja``: smallest singular value of J_a.
 - ``kappa_v``, ``kappa_w`` = sigma_min / sigma_max of J_v, J_w (rows 1-3, 4-6 of
   J = J_a^-1 J_theta); both 0 where J_a is singular, sigma_min(J_a) <= 1e-9 sigma_max(J_a).
+- ``det_ja``: det(J_a D) / prod_i |row i of J_a D|, D = diag(1, 1, 1, 1/r, 1/r, 1/r) (the
+  moment columns in units of the platform radius r), in [-1, 1] (Hadamard's inequality):
+  the working mode is its sign, and the ratio is dimensionless, so that it reads the same
+  on a machine of any size. It never vanishes on the feasible set (sigma_min(J_a) >= t
+  there), so it keeps its sign along any feasible motion.
 
 Poses without a real inverse solution get 0 for every index. Units: lengths in the
 machine unit (kappa is dimensionless). Angles in rad.
@@ -38,13 +43,15 @@ SINGULAR_RATIO = 1e-9
 
 @dataclass(frozen=True)
 class Dexterity:
-    """Table 1 indices, each (n, m). ``real`` (n,) marks poses with a real solution."""
+    """Table 1 indices and the normalised det(J_a), each (n, m). ``real`` (n,) marks poses
+    with a real solution."""
     det_jtheta5: np.ndarray
     sigma_min_jtheta: np.ndarray
     sigma_min_ja: np.ndarray
     kappa_v: np.ndarray
     kappa_w: np.ndarray
     real: np.ndarray
+    det_ja: np.ndarray
 
     @property
     def singular(self) -> np.ndarray:
@@ -79,6 +86,9 @@ def reference_indices(geometry: Geometry, poses, alphas) -> Dexterity:
     det5, smin_t, real = _alpha_free(solution.platform, m)
     ja, _ = jacobians(solution)
     ja = np.where(real[:, None, None, None], ja, 0.0)
+    scaled = ja * np.array([1.0, 1.0, 1.0, 1 / geometry.r, 1 / geometry.r, 1 / geometry.r])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        det_ja = np.nan_to_num(np.linalg.det(scaled) / np.prod(np.linalg.norm(scaled, axis=-1), axis=-1))
     s_a = np.linalg.svd(ja, compute_uv=False)
     smin_a = np.where(real[:, None], s_a[..., -1], 0.0)
     singular = ~real[:, None] | (s_a[..., -1] <= SINGULAR_RATIO * s_a[..., 0])
@@ -89,7 +99,7 @@ def reference_indices(geometry: Geometry, poses, alphas) -> Dexterity:
     with np.errstate(invalid="ignore", divide="ignore"):
         kv = np.where(singular, 0.0, s_v[..., -1] / s_v[..., 0])
         kw = np.where(singular, 0.0, s_w[..., -1] / s_w[..., 0])
-    return Dexterity(det5, smin_t, smin_a, kv, kw, real)
+    return Dexterity(det5, smin_t, smin_a, kv, kw, real, np.where(real[:, None], det_ja, 0.0))
 
 
 # --- the fast path ---------------------------------------------------------------------
@@ -119,9 +129,14 @@ class _PoseFactors:
     c_coef: np.ndarray      # (k, 6, 3): coordinates of j6 in the eigenbasis of J5^T J5
     lam: np.ndarray         # (k, 6): eigenvalues of J5^T J5, descending (last is 0)
     rank5: np.ndarray       # (k,) J5 has full row rank
+    det_scale: np.ndarray   # (k,) det(U) det(V) prod(sv) / (r^3 prod |J5 D rows|) (see _det_ja)
+    q6: np.ndarray          # (k, 3) moment arm of N6
+    z6: np.ndarray          # (k,) Z_N6
+    rho: np.ndarray         # (k,) radius of the centre-limb circle
+    r: float                # platform radius
 
 
-def _pose_factors(platform: PlatformGeometry) -> _PoseFactors:
+def _pose_factors(platform: PlatformGeometry, r: float) -> _PoseFactors:
     k = len(platform)
     d = jacobian_theta_diagonal(platform)
     links, arms = platform.fixed_links, platform.arms
@@ -158,8 +173,29 @@ def _pose_factors(platform: PlatformGeometry) -> _PoseFactors:
     rho = np.nan_to_num(platform.rho)
     c_coef = np.einsum("kei,kbi->keb", vt, basis) * rho[:, None, None]   # (k, 6, 3)
     lam = np.concatenate([sv ** 2, np.zeros((k, 1))], axis=1)
+    rows = np.sqrt(np.sum(j5[..., :3] ** 2, axis=-1) + np.sum(j5[..., 3:] ** 2, axis=-1) / r ** 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        det_scale = np.nan_to_num(np.linalg.det(u_) * np.linalg.det(vt) * np.prod(sv, axis=1)
+                                  / (r ** 3 * np.prod(rows, axis=1)))
     return _PoseFactors(s_coef, g_gram, h_coef, a_sym, np.stack([n0[:, :3], n0[:, 3:]], axis=1),
-                        c_coef, lam, rank5)
+                        c_coef, lam, rank5, det_scale, q6, np.nan_to_num(platform.joints[:, 5, 2]), rho, r)
+
+
+def _det_ja(f: _PoseFactors, cos, sin):
+    """det(J_a D) / prod |rows of J_a D| at (k, m) angles. With J5 = U S V^T and n0 = V e_6,
+    the cofactors of row 6 are c = det(U) det(V) prod(S) n0, so det(J_a) = j6 . c, and
+    j6 . n0 is c_5, j6's last coordinate in the eigenbasis; det(D) = r^-3. Row 6 of J_a D
+    is (n6, (q6 x n6) / r), n6 = (-rho cos, -rho sin, Z_N6)."""
+    c5 = cos * f.c_coef[:, 5, 0, None] + sin * f.c_coef[:, 5, 1, None] + f.c_coef[:, 5, 2, None]
+    rho, z, q = f.rho[:, None], f.z6[:, None], f.q6
+    nx, ny = -rho * cos, -rho * sin
+    mx = q[:, 1, None] * z - q[:, 2, None] * ny
+    my = q[:, 2, None] * nx - q[:, 0, None] * z
+    mz = q[:, 0, None] * ny - q[:, 1, None] * nx
+    row6 = np.sqrt(rho * rho + z * z + (mx * mx + my * my + mz * mz) / f.r ** 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = f.det_scale[:, None] * c5 / row6
+    return np.nan_to_num(ratio)
 
 
 def _sym3_extreme_eigenvalues(a00, a11, a22, a01, a02, a12):
@@ -291,20 +327,19 @@ def _smallest_secular_roots(c2, lam):
 
 
 def _indices_block(geometry: Geometry, poses, alphas) -> tuple[np.ndarray, ...]:
-    """Indices of one block of poses; the structured path runs on reachable poses only."""
+    """Indices of one block of poses (det5, smin_t, smin_a, kappa_v, kappa_w, real,
+    det_ja); the structured path runs on reachable poses only."""
     platform = platform_geometry(geometry, poses)
     n, m = alphas.shape
     det5, smin_t, real = _alpha_free(platform, m)
-    smin = np.zeros((n, m))
-    kv = np.zeros((n, m))
-    kw = np.zeros((n, m))
+    out = [np.zeros((n, m)) for _ in range(4)]           # smin_a, kappa_v, kappa_w, det_ja
     if not real.all():
-        if not real.any():
-            return det5, smin_t, smin, kv, kw, real
-        sub = _indices_block(geometry, poses[real], alphas[real])
-        smin[real], kv[real], kw[real] = sub[2], sub[3], sub[4]
-        return det5, smin_t, smin, kv, kw, real
-    f = _pose_factors(platform)
+        if real.any():
+            sub = _indices_block(geometry, poses[real], alphas[real])
+            for o, values in zip(out, (sub[2], sub[3], sub[4], sub[6])):
+                o[real] = values
+        return det5, smin_t, out[0], out[1], out[2], real, out[3]
+    f = _pose_factors(platform, geometry.r)
     cos, sin = np.cos(alphas), np.sin(alphas)
     s = cos * f.s_coef[:, 0, None] + sin * f.s_coef[:, 1, None] + f.s_coef[:, 2, None]
     gr = f.g_gram
@@ -316,7 +351,7 @@ def _indices_block(geometry: Geometry, poses, alphas) -> tuple[np.ndarray, ...]:
     singular = ~f.rank5[:, None] | singular_ja
     kv[singular] = 0.0
     kw[singular] = 0.0
-    return det5, smin_t, smin, kv, kw, real
+    return det5, smin_t, smin, kv, kw, real, _det_ja(f, cos, sin)
 
 
 def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
@@ -332,7 +367,7 @@ def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
     n = poses.shape[0]
     grid = as_alpha_grid(alphas, n)
     m = grid.shape[1]
-    out = {k: np.empty((n, m)) for k in ("sigma_min_ja", "kappa_v", "kappa_w")}
+    out = {k: np.empty((n, m)) for k in ("sigma_min_ja", "kappa_v", "kappa_w", "det_ja")}
     real = np.empty(n, dtype=bool)
     det5 = np.empty(n)
     smin_t = np.empty(n)
@@ -341,11 +376,12 @@ def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
 
     def run(start):
         stop = min(start + per_block, n)
-        d5, st, sa, kv, kw, rl = _indices_block(geometry, poses[start:stop], grid[start:stop])
+        d5, st, sa, kv, kw, rl, dj = _indices_block(geometry, poses[start:stop], grid[start:stop])
         det5[start:stop], smin_t[start:stop], real[start:stop] = d5[:, 0], st[:, 0], rl
         out["sigma_min_ja"][start:stop] = sa
         out["kappa_v"][start:stop] = kv
         out["kappa_w"][start:stop] = kw
+        out["det_ja"][start:stop] = dj
 
     workers = threads or os.cpu_count() or 1
     if workers == 1 or len(starts) == 1:
@@ -356,4 +392,4 @@ def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
             list(pool.map(run, starts))
     return Dexterity(np.broadcast_to(det5[:, None], (n, m)),
                      np.broadcast_to(smin_t[:, None], (n, m)),
-                     out["sigma_min_ja"], out["kappa_v"], out["kappa_w"], real)
+                     out["sigma_min_ja"], out["kappa_v"], out["kappa_w"], real, out["det_ja"])

@@ -15,7 +15,7 @@ from .errors import RefusedError
 from .inputs import InputOptions
 from .io import write_json
 from .log import LogSettings, write_plan_log
-from .report import plan_report, timing_report, write_setpoints
+from .report import plan_report, refusal_reason, timing_report, write_setpoints
 from .resolve import ResolutionSettings, resolve
 from .timing import TimingSettings, time_plan
 
@@ -87,11 +87,7 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
         from .plots import performance_map
         performance_map(resolution, toolpath, options.map)
     if not resolution.ok:
-        alone = sum(r["feasible"] for r in report["rows"])
-        outcome.status = "refused"
-        outcome.reason = (f"{len(report['rows'])} of {report['poses']} poses cannot be made feasible"
-                          + (f" ({alone} of them are feasible alone, but no continuous choice reaches them)"
-                             if alone else "") + "; nothing was planned")
+        outcome.status, outcome.reason = "refused", refusal_reason(report)
         return _finish(outcome, options)
     timed = stage("time")
     try:

@@ -27,7 +27,6 @@ def performance_map(resolution, toolpath, path) -> None:
     infeasible cells masked (grey), and the chosen alpha drawn over it. PNG at ``path``."""
     plt = _pyplot()
 
-    alphas = np.degrees(resolution.alphas_grid)
     fig, ax = plt.subplots(figsize=(10, 4.5), dpi=110)
     ax.set_facecolor("0.75")
     image = None
@@ -35,7 +34,7 @@ def performance_map(resolution, toolpath, path) -> None:
         if len(seg.s) < 2:
             continue
         data = np.ma.masked_invalid(seg.best_over_tau.T)
-        image = ax.pcolormesh(seg.s, alphas, data, shading="nearest", cmap="viridis",
+        image = ax.pcolormesh(seg.s, np.degrees(seg.alphas), data, shading="nearest", cmap="viridis",
                               vmin=0.0, vmax=max(0.3, float(np.nanmax(seg.best_over_tau)) if np.isfinite(seg.best_over_tau).any() else 0.3))
         wrapped = (np.degrees(seg.alpha) + 180.0) % 360.0 - 180.0
         breaks = np.flatnonzero(np.abs(np.diff(wrapped)) > 180.0) + 1

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from .constraints import machine_mode
 from .frames import torsion, wrap_angle
 from .io import write_csv
 from .machine import Machine
@@ -42,22 +43,69 @@ def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
         "kappa_w": _num(report.kappa_w),
         "violations": [{"constraint": v["constraint"], "value": _num(v["value"]),
                         "limit": _num(v["limit"])} for v in report.violations],
+        "modes": list(report.modes),
     }
 
 
 def check_report(machine: Machine, toolpath: Toolpath, rows: list[RowReport], all_rows: bool = False) -> dict:
-    """The ``pmcam check`` report: every pose, feasible when some state satisfies all.
-    ``rows``: the rows searched (every row with ``all_rows``, else the failing ones); a row
-    not among them is feasible."""
+    """The ``pmcam check`` report: every pose, feasible when some state in the machine's
+    working mode satisfies all. ``rows``: the rows searched (every row with ``all_rows``,
+    else the failing ones); a row not among them is feasible. Each row lists its working
+    modes (signs of det(J_a) with a feasible state)."""
     infeasible = [r for r in rows if not r.feasible]
     return {
         "toolpath": toolpath.source,
         "machine": machine.name,
+        "machine_mode": int(machine_mode(machine)),
         "poses": len(toolpath),
         "feasible": len(toolpath) - len(infeasible),
         "rows": [row_entry(toolpath, r) for r in (rows if all_rows else infeasible)],
         "warnings": list(toolpath.warnings),
     }
+
+
+def row_list(rows: list[int]) -> str:
+    """1-based rows as ranges: "3-7, 12"."""
+    out = []
+    for row in sorted(rows):
+        if out and row == out[-1][1] + 1:
+            out[-1][1] = row
+        else:
+            out.append([row, row])
+    return ", ".join(f"{a}-{b}" if b > a else f"{a}" for a, b in out)
+
+
+def _sign(mode: int) -> str:
+    return "det(J_a) > 0" if mode > 0 else "det(J_a) < 0"
+
+
+def other_mode_reason(report: dict) -> str:
+    """What the report's rows feasible only in the other working mode mean, or ""."""
+    mode = report["machine_mode"]
+    other = [e["row"] for e in report["rows"] if e["modes"] and mode not in e["modes"]]
+    if not other:
+        return ""
+    return (f"{len(other)} of them (rows {row_list(other)}) are feasible only in the other working mode, "
+            f"with {_sign(-mode)} where the rest configuration has {_sign(mode)}: no motion from the rest "
+            "configuration reaches them without crossing a singularity (a machine file whose [rest] lies in "
+            "that mode could reach them)")
+
+
+def refusal_reason(report: dict) -> str:
+    """Why a plan whose rows cannot all be made feasible is refused."""
+    rows = report["rows"]
+    alone = sum(r["feasible"] for r in rows)
+    finest = report.get("finest_step_deg")
+    parts = [f"{len(rows)} of {report['poses']} poses cannot be made feasible"
+             + (f" on grids refined down to {finest:g} deg" if finest else "")
+             + (f" ({alone} of them are feasible alone, but no continuous choice reaches them)" if alone else "")]
+    if other := other_mode_reason(report):
+        parts.append(other)
+    for c in report.get("closed_passages", []):
+        parts.append(f"no continuous choice of the centre-limb angle{' and torsion' if report['five_axis'] else ''} "
+                     f"passes rows {c['first_row']}-{c['last_row']} (lines {c['first_line']}-{c['last_line']}), "
+                     f"where the reachable set dies, though every row there is feasible on its own")
+    return "; ".join(parts + ["nothing was planned"])
 
 
 #: The binding "constraint" of a row that is feasible on its own but that no continuous
@@ -98,6 +146,7 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
     return {
         "toolpath": toolpath.source,
         "machine": machine.name,
+        "machine_mode": int(machine_mode(machine)),
         "poses": toolpath_rows,
         "five_axis": toolpath.five_axis,
         "segments": len(resolution.segments),
@@ -110,6 +159,11 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
         "comparison": {name: {k: None if v is None else _num(v) for k, v in metrics.items()}
                        for name, metrics in resolution.comparison.items()},
         "singular_crossings": crossings,
+        "closed_passages": [{"first_row": c["first_row"] + 1, "last_row": c["last_row"] + 1,
+                             "first_line": int(toolpath.lines[c["first_row"]]),
+                             "last_line": int(toolpath.lines[c["last_row"]]),
+                             "finest_step_deg": c["finest_step_deg"]} for c in resolution.closed],
+        "finest_step_deg": resolution.finest_step_deg,
         "rows": [row_entry(toolpath, r) for r in resolution.infeasible
                  if not r.feasible or _segment_whole(resolution, r.row)],
         "warnings": list(toolpath.warnings),

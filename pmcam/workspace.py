@@ -143,7 +143,8 @@ def analyse(machine: Machine, grid: PoseGrid, progress=None, chunk_poses: int = 
         peripheral[lo:hi] = np.all(norm[:, list(PERIPHERAL)] >= 0, axis=1)
         candidates = np.flatnonzero(worst_free_margin(norm) >= 0)
         if candidates.size:
-            feasible = evaluate_constraints(machine, poses[candidates], alphas).feasible
+            # the paper's workspace: feasible states of either working mode
+            feasible = evaluate_constraints(machine, poses[candidates], alphas).worst_either_mode >= 0
             adaptive[lo + candidates] = feasible.any(axis=1)
             bits[lo + candidates] = np.packbits(feasible, axis=1)
         if progress is not None:

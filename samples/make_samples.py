@@ -106,6 +106,27 @@ def crossing():
           "six-axis swing past the zenith, untwisted: refused (the untwisted singularity band)")
 
 
+def thin(peak_deg=52.55):
+    """Five-axis thin passage: the tool axis winds once around the vertical at tilt 46 over
+    a small spiral into the centre, then leans to ``peak_deg`` there and back. At tilt
+    52.5 over the centre the feasible band is about 1.5 deg wide in torsion (-19.5 to -18):
+    the default 5 deg grid misses it, a 1.25 deg grid holds it."""
+    n, k = 8000, 4000
+    u = np.linspace(0.0, 1.0, k, endpoint=False)
+    v = np.linspace(0.0, 1.0, n - k)
+    az = np.concatenate([-360.0 + 360.0 * u, np.zeros(n - k)])
+    tilt = np.concatenate([np.full(k, 46.0), 46.0 + (peak_deg - 46.0) * np.sin(np.pi * v) ** 2])
+    radius = np.concatenate([0.03 * (1.0 - u), np.zeros(n - k)])
+    rows = [[r * np.cos(np.radians(a)), r * np.sin(np.radians(a)), 2.0, *axis(t, a), 30.0]
+            for a, t, r in zip(az, tilt, radius)]
+    return rows
+
+
+def thin_passage():
+    write("thin_passage_5axis.csv", ["x", "y", "z", "i", "j", "k", "feed"], thin(),
+          "five-axis thin passage: tilt 52.55 over the centre, a 1.5 deg band (planned on a 1.25 deg grid)")
+
+
 def apt():
     """The helix as APT CLDATA, to show the APT reader."""
     lines = ["$$ pmcam sample: five-axis helix as APT CLDATA", "PARTNO/HELIX", "UNITS/MM",
@@ -120,4 +141,4 @@ def apt():
 
 
 if __name__ == "__main__":
-    helix(); raster(); flank(); rapids(); crossing(); apt()
+    helix(); raster(); flank(); rapids(); crossing(); thin_passage(); apt()

@@ -36,3 +36,12 @@ def random_poses(n, seed=0, tilt=(0.0, np.pi / 3), torsion=(-np.pi / 3, np.pi / 
 @pytest.fixture(scope="session")
 def poses():
     return random_poses(400, seed=11)
+
+
+def output_modes(machine, resolution, timing) -> np.ndarray:
+    """The sign of det(J_a) at every output sample of a timed plan (N,), by forward
+    kinematics of the executed actuator values."""
+    from pmcam.dexterity import dexterity_indices
+    from pmcam.log.writer import sample_poses
+    poses, alphas = sample_poses(machine, timing.samples, resolution)
+    return np.sign(dexterity_indices(machine.geometry, poses, alphas[:, None]).det_ja[:, 0])

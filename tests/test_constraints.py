@@ -97,4 +97,4 @@ def test_relaxing_a_threshold_never_shrinks_the_feasible_set(seed, key, looser):
 
 
 def test_every_constraint_has_a_unique_name():
-    assert len({c.name for c in CONSTRAINTS}) == len(CONSTRAINTS) == 37
+    assert len({c.name for c in CONSTRAINTS}) == len(CONSTRAINTS) == 38

@@ -39,7 +39,8 @@ def test_adaptive_flags_equal_a_direct_evaluation(seed, seed_result):
     for c, o in zip(rng.integers(0, seed_result.positions.shape[0], 20),
                     rng.integers(0, seed_result.orientations.shape[0], 20)):
         pose = np.concatenate([seed_result.positions[c], seed_result.orientations[o]])[None, :]
-        direct = evaluate_constraints(seed, pose, grid.alphas).feasible[0]
+        # the paper's workspace holds the states of either working mode
+        direct = evaluate_constraints(seed, pose, grid.alphas).worst_either_mode[0] >= 0
         assert direct.any() == seed_result.adaptive[c, o]
 
 

@@ -36,7 +36,6 @@ import numpy as np
 
 from .. import store
 from ..constraints import evaluate_constraints
-from ..frames import torsion, wrap_angle
 from ..kinematics import inverse_kinematics
 from ..machine import Machine
 from ..toolpath import Toolpath
@@ -52,6 +51,8 @@ __all__ = ["resolve", "ResolutionSettings", "Resolution", "RowReport", "SegmentK
 
 #: Shares of the progress of :func:`resolve`: the segments' passes, then the last pass.
 SEGMENT_SHARE = 0.85
+#: A finer level's window reaches this many platform radii r of path beyond what failed.
+WINDOW_MARGIN = 0.5
 
 
 def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, hear):
@@ -76,6 +77,62 @@ def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, h
     return poses, actuators, per_sample, failing
 
 
+class _Levels:
+    """The state spaces of the settings and of their refinements (built when first needed)."""
+
+    def __init__(self, machine: Machine, path: PathPoses, settings: ResolutionSettings, space: StateSpace):
+        self.machine, self.path = machine, path
+        self.settings = [settings] + settings.refinements(machine.geometry.r)
+        self.spaces = [space] + [None] * (len(self.settings) - 1)
+
+    def __len__(self) -> int:
+        return len(self.settings)
+
+    def __getitem__(self, level: int) -> tuple[StateSpace, ResolutionSettings]:
+        if self.spaces[level] is None:
+            self.spaces[level] = StateSpace(self.machine, self.path, self.settings[level])
+        return self.spaces[level], self.settings[level]
+
+    def finest(self) -> StateSpace:
+        return self[len(self) - 1][0]
+
+
+def _window(path: PathPoses, lo: int, hi: int, choice, margin: float) -> tuple[float, float]:
+    """The path parameters around where a segment's choice fails (where its feasible set
+    dies, if it does, else its failing samples and midpoints), ``margin`` either side,
+    within the segment."""
+    where = choice.seg.closing() or (float(choice.failing_s.min()), float(choice.failing_s.max()))
+    return max(float(path.s[lo]), where[0] - margin), min(float(path.s[hi - 1]), where[1] + margin)
+
+
+def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing, closed: list):
+    """Samples lo..hi-1 resolved on the settings' grid and, where that fails, on finer
+    grids in turn (thin passages), each finer level only in a window around what the
+    last one failed (:mod:`pmcam.resolve.passage`): the first level that plans the
+    segment, else the finest level's attempt. A refined segment adds its finest step to
+    ``closed``, with the rows where the reachable set died if every knot there has a
+    feasible state (a passage shown closed)."""
+    margin = WINDOW_MARGIN * levels.machine.geometry.r
+    choice, outside = None, None
+    for level in range(len(levels)):
+        space, settings = levels[level]
+        if choice is not None:
+            outside = choice.grids.outside(_window(levels.path, lo, hi, choice, margin))
+        choice = resolve_segment(space, settings, lo, hi, alpha_ends, passing, choice.passes if choice else 0,
+                                 outside, final=level == len(levels) - 1)
+        if choice.seg.failures == 0 or not choice.failing_s.size:
+            break
+    if not level:
+        return choice.seg, choice.alpha, choice.tau
+    closed.append({"finest_step_deg": max(settings.alpha_step_deg, settings.torsion_step_deg)})
+    seg = choice.seg
+    if seg.failures and seg.died and seg.summary.feasible.all():
+        s = levels.path.s[lo:hi]     # (every knot has a feasible state: the passage closes between them)
+        closed[-1].update(first_row=lo + int(np.clip(np.searchsorted(s, seg.died[0], side="right") - 1, 0, hi - lo - 1)),
+                          last_row=lo + int(np.clip(np.searchsorted(s, seg.died[1], side="left"), 0, hi - lo - 1)))
+    return choice.seg, choice.alpha, choice.tau
+
+
 def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
             *, compare: bool = True, alpha_ends: tuple[float, float] | None = None,
             progress=None) -> Resolution:
@@ -97,16 +154,13 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         return lambda k: lambda row: hear(SEGMENT_SHARE * (lo + (hi - lo) * (
             1 - 0.5 ** k + 0.5 ** (k + 1) * (row - lo) / max(hi - lo, 1))) / n)
     alpha, tau = store.empty(n), store.empty(n)
-    segments = []
-    # torsion side of the previous segment (five-axis input); a plan starts at rest
-    sign = float(np.sign(torsion(machine.rest_pose[3], machine.rest_pose[5])))
+    segments, closed = [], []
+    levels = _Levels(machine, path, settings, space)
     for lo, hi in toolpath.segments():
-        seg, a_s, t_s = resolve_segment(space, settings, lo, hi, alpha_ends, sign, passing(lo, hi))
+        seg, a_s, t_s = _resolve_thin(levels, lo, hi, alpha_ends, passing(lo, hi), closed)
         for a, b in store.chunks(lo, hi):
             alpha[a:b], tau[a:b] = a_s[a - lo:b - lo], t_s[a - lo:b - lo]
         segments.append(seg)
-        if toolpath.five_axis:
-            sign = float(np.sign(wrap_angle(t_s[-1])))
         del a_s, t_s
         store.release()
     poses, actuators, per_sample, failing = _per_sample(machine, path, settings.objective, alpha, tau, hear)
@@ -114,8 +168,9 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         settings=settings, alphas_grid=space.alphas, path=path, alpha=alpha, tau=tau, poses=poses,
         actuators=actuators, kappa_v=per_sample["kappa_v"], kappa_w=per_sample["kappa_w"],
         sigma_min_ja=per_sample["sigma_min_ja"], dex=per_sample["dex"], worst=per_sample["worst"],
-        segments=segments, infeasible=search_rows(space, failing) if failing.size else [],
-        singular_crossings=singular_crossings(path.s, segments))
+        segments=segments, infeasible=search_rows(space, failing, levels.finest()) if failing.size else [],
+        singular_crossings=singular_crossings(path.s, segments), closed=[c for c in closed if "first_row" in c],
+        finest_step_deg=min((c["finest_step_deg"] for c in closed), default=None))
     if compare:
         resolution.comparison = compare_baselines(space, settings, segments)
     return resolution

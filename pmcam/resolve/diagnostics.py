@@ -14,40 +14,69 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constraints import evaluate_constraints
+from .. import constraints
 from ..frames import wrap_angle
 from ..kinematics import inverse_kinematics
 from .dp import trapezoid_weights
 from .grid import StateSpace
 from .results import RowReport, SegmentKnots
 from .segment import runs
-from .settings import SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
+from .settings import NEAR_MISS, SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
 
 
-def search_rows(space: StateSpace, rows) -> list[RowReport]:
-    """Full-grid search at toolpath rows (0-based): is some state feasible, and which is
-    best (highest dexterity if feasible, else nearest to feasible)?"""
-    rows = np.asarray(rows, dtype=int)
+def _pick(grid, k: int, machine_mode: float):
+    """Per row (k,): feasible in the machine's mode, the working modes with a feasible
+    state, and the flat state to report: the best feasible one in the machine's mode,
+    else the best feasible one in the other mode, else the nearest to feasible."""
+    score = grid.score.reshape(k, -1)
+    either = grid.either.reshape(k, -1) >= 0
+    mode = grid.mode.reshape(k, -1)
+    feasible = np.isfinite(score).any(axis=1)
+    modes = [tuple(s for s in (1, -1) if (either[r] & (mode[r] == s)).any()) for r in range(k)]
+    other = np.where(either & (mode == -machine_mode), np.nan_to_num(grid.dex.reshape(k, -1), nan=0.0), -np.inf)
+    pick = np.where(feasible, np.where(np.isfinite(score), score, -np.inf).argmax(axis=1),
+                    np.where(np.isfinite(other).any(axis=1), other.argmax(axis=1),
+                             grid.worst.reshape(k, -1).argmax(axis=1)))
+    return feasible, modes, pick
+
+
+def search_rows(space: StateSpace, rows, finer: StateSpace | None = None) -> list[RowReport]:
+    """Full-grid search at toolpath rows (0-based): is some state feasible, in which
+    working modes, and which is best (highest dexterity if feasible in the machine's
+    mode; else the best of the other mode, reported as violating ``working_mode`` alone;
+    else the nearest to feasible)? Rows infeasible on ``space``'s grid are searched again
+    on ``finer``'s, where given and they miss by less than NEAR_MISS (a band thinner than
+    a cell; a pose that misses by more is not one a finer grid finds)."""
+    out = _search(space, np.asarray(rows, dtype=int))
+    if finer is not None and finer is not space:
+        again = [r.row for r in out if not r.feasible and r.margin > -NEAR_MISS]
+        if again:
+            better = {r.row: r for r in _search(finer, np.asarray(again, dtype=int))}
+            out = [better.get(r.row, r) for r in out]
+    return out
+
+
+def _search(space: StateSpace, rows: np.ndarray) -> list[RowReport]:
     path = space.path
+    machine_mode = constraints.machine_mode(space.machine)
     out = []
     for start in range(0, len(rows), SEARCH_BLOCK):
         chunk = rows[start:start + SEARCH_BLOCK]
         pins = None if path.pinned is None else path.pinned[chunk]
-        grid = space.grid(path.positions[chunk], path.rotations[chunk], pins)
+        grid = space.grid(path.positions[chunk], path.rotations[chunk], pins, modes=True)
         k = len(chunk)
-        feasible = np.isfinite(grid.score).reshape(k, -1).any(axis=1)
-        pick = np.where(feasible, np.where(np.isfinite(grid.score), grid.score, -np.inf).reshape(k, -1).argmax(axis=1),
-                        grid.worst.reshape(k, -1).argmax(axis=1))
+        feasible, modes, pick = _pick(grid, k, machine_mode)
+        margin = grid.either.reshape(k, -1).max(axis=1)
         jt, ia = np.unravel_index(pick, grid.score.shape[1:])
         taus = grid.taus[jt]
         if pins is not None:
             taus = np.where(np.isnan(pins), taus, pins)
         poses = path.platform_poses(path.positions[chunk], path.rotations[chunk], taus)
-        values = evaluate_constraints(space.machine, poses, space.alphas[ia][:, None])
+        values = constraints.evaluate_constraints(space.machine, poses, space.alphas[ia][:, None])
         for r in range(k):
             out.append(RowReport(int(chunk[r]), bool(feasible[r]), float(space.alphas[ia[r]]), float(taus[r]),
                                  float(values.dexterity.kappa_v[r, 0]), float(values.dexterity.kappa_w[r, 0]),
-                                 values.violations(r, 0)))
+                                 values.violations(r, 0), modes[r], float(margin[r])))
     return out
 
 
@@ -72,13 +101,14 @@ def singular_crossings(s: np.ndarray, segments: list[SegmentKnots]) -> list[tupl
 def compare_baselines(space: StateSpace, settings: ResolutionSettings, segments: list[SegmentKnots]) -> dict:
     """Metrics of the chosen solution, the per-pose greedy best and the best single fixed
     alpha, all on the same knots: min and mean dexterity, max |d alpha / ds| (deg per
-    length unit) and the travel of L6 and L7. Infeasible knots count as dexterity 0."""
+    length unit) and the travel of L6 and L7. Infeasible knots count as dexterity 0.
+    The fixed alpha is one of the settings' grid, which every segment's (finer) grid holds."""
     m = len(space.alphas)
     # the best fixed alpha over the whole path: most feasible knots, then highest mean
     counts = np.zeros(m)
     sums = np.zeros(m)
     for seg in segments:
-        best = np.nan_to_num(seg.best_over_tau, nan=-1.0)
+        best = np.nan_to_num(seg.best_over_tau[:, ::len(seg.alphas) // m], nan=-1.0)
         counts += (best >= 0).sum(axis=0)
         sums += np.clip(best, 0, None).sum(axis=0)
     fixed_index = int(np.lexsort((sums, counts))[-1])
@@ -86,10 +116,11 @@ def compare_baselines(space: StateSpace, settings: ResolutionSettings, segments:
     for seg in segments:
         k = len(seg.s)
         summary = seg.summary
-        jt, ia = np.unravel_index(summary.greedy, (len(summary.taus), m))
-        choices["greedy"].append((seg, space.alphas[ia], summary.taus[jt]))
+        jt, ia = np.unravel_index(summary.greedy, (len(summary.taus), len(seg.alphas)))
+        choices["greedy"].append((seg, seg.alphas[ia], summary.taus[jt]))
+        column = fixed_index * (len(seg.alphas) // m)
         choices["fixed_alpha"].append((seg, np.full(k, space.alphas[fixed_index]),
-                                       summary.taus[summary.tau_at_alpha[:, fixed_index]]))
+                                       summary.taus[summary.tau_at_alpha[:, column]]))
         choices["chosen"].append((seg, seg.alpha, seg.tau))
     out = {name: _metrics(space, settings, parts) for name, parts in choices.items()}
     out["fixed_alpha"]["alpha_deg"] = float(np.degrees(space.alphas[fixed_index]))

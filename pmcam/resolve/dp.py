@@ -94,11 +94,12 @@ def _bottleneck_pass(score, passable, wa, wt, circular_t, value):
 
 
 @njit(cache=True)
-def _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t):
+def _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t, alive):
     """Rows 1.. of the DP of :func:`dp`: ``value`` (p, m), the best objective reaching
     each state of row 0, is updated in place to that of the last row, and arg_a, arg_t
-    (kn, p, m) receive each row's best predecessor (alpha index, then torsion index).
-    A long run of knots can so be processed a chunk at a time, from checkpoints."""
+    (kn, p, m) receive each row's best predecessor (alpha index, then torsion index);
+    alive (kn,) whether some state of each row is reached. A long run of knots can so be
+    processed a chunk at a time, from checkpoints."""
     kn, p, m = score.shape
     mid = np.empty((p, m))
     col_in = np.empty(p)
@@ -132,6 +133,12 @@ def _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a,
                     value[j, i] = col_out[j] + weights[k] * sc
                 else:
                     value[j, i] = -np.inf
+        reached = False
+        for j in range(p):
+            for i in range(m):
+                if value[j, i] > -np.inf:
+                    reached = True
+        alive[k] = reached
 
 
 @njit(cache=True)
@@ -172,7 +179,7 @@ def dp(score, passable, weights, ca, cb, wa, wt, circular_t=True):
     value = _dp_start(score[0], weights[0])
     arg_a = np.empty((kn, p, m), dtype=np.int32)
     arg_t = np.empty((kn, p, m), dtype=np.int32)
-    _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t)
+    _dp_pass(score, passable, weights, ca, cb, wa, wt, circular_t, value, arg_a, arg_t, np.ones(kn, dtype=np.bool_))
     found, bj, bi = _best_state(value)
     if not found:
         return np.zeros(kn, dtype=np.int64), np.zeros(kn, dtype=np.int64), False
@@ -195,9 +202,11 @@ class RunProblem:
     """One run of K knots that all have a feasible state, for :func:`solve_run`.
 
     s_knots (K,): knot path parameters. view(u, v): the scores (v - u, p, m) float64 of
-    knots u..v-1. lam: lambda (length^2). torsion_weight: mu. m, p: alpha and torsion
-    cells on their full circles (for the cell sizes). max_cells: transition width.
-    floor_share: the dexterity floor's share of the best achievable minimum.
+    knots u..v-1 and which of their cells a transition may pass through (bool, same
+    shape). lam: lambda (length^2). torsion_weight: mu. m, p: alpha and torsion cells on
+    their full circles (for the cell sizes). max_cells: transition width, or ``widths``
+    (K - 1,) one per knot interval. floor_share: the dexterity floor's share of the best
+    achievable minimum.
     """
     s_knots: np.ndarray
     view: Callable[[int, int], np.ndarray]
@@ -209,16 +218,21 @@ class RunProblem:
     floor_share: float
     circular_t: bool
     chunk: int
+    widths: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class RunChoice:
     """The DP's choice for a run: alpha and torsion cell indices (K,), the trapezoid
-    weights (K,) and the dexterity floor it kept (0 where none)."""
+    weights (K,), the dexterity floor it kept (0 where none), and whether a path through
+    passable cells exists at all (else the indices are 0, and ``died_at`` is the first
+    knot that no path from the first reaches)."""
     alpha_index: np.ndarray
     tau_index: np.ndarray
     weights: np.ndarray
     floor: float
+    found: bool = True
+    died_at: int = -1
 
 
 def _floor(run: RunProblem, spans, w) -> float:
@@ -227,10 +241,10 @@ def _floor(run: RunProblem, spans, w) -> float:
         return 0.0
     value = None
     for u, v in spans:
-        sc = run.view(u, v)
+        sc, passable = run.view(u, v)
         if value is None:
             value = sc[0].copy()
-        _bottleneck_pass(sc, np.isfinite(sc), w[u:], w[u:], run.circular_t, value)
+        _bottleneck_pass(sc, passable, w[u:], w[u:], run.circular_t, value)
     best = float(value.max())
     return run.floor_share * best if np.isfinite(best) else 0.0
 
@@ -248,19 +262,22 @@ def solve_run(run: RunProblem) -> RunChoice:
     da = 2 * np.pi / run.m
     dt = 2 * np.pi / run.p if run.p > 1 else 1.0
     ca, cb = lam * da * da, lam * run.torsion_weight * dt * dt
-    w = np.full(max(k - 1, 0), run.max_cells, dtype=np.int64)
+    w = (np.full(max(k - 1, 0), run.max_cells, dtype=np.int64) if run.widths is None
+         else np.asarray(run.widths, dtype=np.int64))
     # chunk c covers knots starts[c]..ends[c]-1, and its rows start one knot earlier
     spans = [(max(a - 1, 0), min(a + run.chunk, k)) for a in range(0, k, run.chunk)]
     floor = _floor(run, spans, w)
 
     def scored(u, v, floor):
-        sc = run.view(u, v)
-        passable = np.isfinite(sc)
+        sc, passable = run.view(u, v)
         return (np.where(sc >= floor, sc, -np.inf) if floor > 0 else sc), passable
+
+    alive = np.ones(k, dtype=np.bool_)
 
     def forward(sc, passable, u, v, value):
         args = tuple(np.empty((v - u, *sc.shape[1:]), dtype=np.int32) for _ in range(2))
-        _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], run.circular_t, value, *args)
+        _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], run.circular_t, value, *args,
+                 alive[u:v])
         return args
     for attempt_floor in ((floor, 0.0) if floor > 0 else (0.0,)):
         checkpoints = []
@@ -278,7 +295,8 @@ def solve_run(run: RunProblem) -> RunChoice:
     ia = np.zeros(k, dtype=np.int64)
     it = np.zeros(k, dtype=np.int64)
     if not found:
-        return RunChoice(ia, it, weights, 0.0)
+        dead = np.flatnonzero(~alive)
+        return RunChoice(ia, it, weights, 0.0, False, int(dead[0]) if dead.size else k - 1)
     for c in range(len(spans) - 1, -1, -1):
         u, v = spans[c]
         if c < len(spans) - 1:         # (the last chunk's choices are still those of the forward pass)

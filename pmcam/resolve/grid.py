@@ -38,22 +38,25 @@ def worst_of_free(machine: Machine, poses: np.ndarray, chunk: int = FREE_CHUNK) 
 
 
 def evaluate_states(machine: Machine, poses: np.ndarray, alphas, objective: str,
-                    chunk: int = STATE_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+                    chunk: int = STATE_CHUNK, modes: bool = False) -> tuple[np.ndarray, ...]:
     """Dexterity and worst normalised margin of poses (N, 6; length unit, rad) at alphas
-    ((m,) or (N, m), rad). Returns ``dex`` and ``worst``, each (N, m)."""
+    ((m,) or (N, m), rad). Returns ``dex`` and ``worst``, each (N, m); with ``modes`` also
+    the worst margin of every constraint but the working mode and each state's mode (the
+    sign of det(J_a)), each (N, m)."""
     n = poses.shape[0]
     alphas = np.asarray(alphas, dtype=float)
     m = alphas.shape[-1]
-    dex = np.empty((n, m))
-    worst = np.empty((n, m))
+    out = [np.empty((n, m)) for _ in range(4 if modes else 2)]
     step = max(1, chunk * 72 // max(m, 1))
     for a in range(0, n, step):
         b = min(a + step, n)
         grid = alphas if alphas.ndim == 1 else alphas[a:b]
         result = evaluate_constraints(machine, poses[a:b], grid)
-        dex[a:b] = result.dexterity.measure(objective)
-        worst[a:b] = result.worst
-    return dex, worst
+        out[0][a:b] = result.dexterity.measure(objective)
+        out[1][a:b] = result.worst
+        if modes:
+            out[2][a:b], out[3][a:b] = result.worst_either_mode, result.mode
+    return tuple(out)
 
 
 @dataclass
@@ -70,6 +73,8 @@ class StateGrid:
     worst: np.ndarray
     dex: np.ndarray
     circular_tau: bool = True     # False: taus is an arc of the circle (its ends do not meet)
+    either: np.ndarray | None = None   # (K, p, m) worst margin but the working mode's (modes=True)
+    mode: np.ndarray | None = None     # (K, p, m) sign of det(J_a), 0 where not evaluated (modes=True)
 
 
 class StateSpace:
@@ -86,9 +91,9 @@ class StateSpace:
         else:
             self.taus = np.zeros(1)
 
-    def evaluate(self, poses: np.ndarray, alphas) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, poses: np.ndarray, alphas, modes: bool = False) -> tuple[np.ndarray, ...]:
         """:func:`evaluate_states` with this space's machine and objective."""
-        return evaluate_states(self.machine, poses, alphas, self.objective)
+        return evaluate_states(self.machine, poses, alphas, self.objective, modes=modes)
 
     def limited_poses(self, positions, rotations, pinned, taus):
         """Platform poses (K, len(taus), 6) at every torsion of ``taus`` (the file's where
@@ -119,12 +124,13 @@ class StateSpace:
         arc, circular = used_arc(used)
         return arc, circular, some
 
-    def grid(self, positions, rotations, pinned=None, arc=None) -> StateGrid:
+    def grid(self, positions, rotations, pinned=None, arc=None, modes: bool = False) -> StateGrid:
         """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
         are ruled out first, then those failing an alpha-free constraint (no dexterity work
         for them: a misplaced part costs little); only the rest are evaluated in full.
         ``arc``: (cells, circular, some) of :meth:`tau_arc` for a longer run these knots
-        belong to (by default these knots' own)."""
+        belong to (by default these knots' own). ``modes``: keep each state's working mode
+        and its margin without the mode's constraint (for row diagnostics)."""
         k, m = len(positions), len(self.alphas)
         cells, circular, some = arc if arc is not None else self.tau_arc(positions, rotations, pinned)
         taus = self.taus[cells]
@@ -144,9 +150,14 @@ class StateSpace:
             nearest = np.where(keep, free_worst, -np.inf)[none]
             full[none] = keep[none] & (nearest == nearest.max(axis=1, keepdims=True))
         kk, jj = np.nonzero(full)
-        dex[kk, jj], worst[kk, jj] = self.evaluate(poses[kk, jj], self.alphas)
+        values = self.evaluate(poses[kk, jj], self.alphas, modes)
+        dex[kk, jj], worst[kk, jj] = values[:2]
         score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
-        return StateGrid(self.alphas, taus, score, worst, dex, circular)
+        grid = StateGrid(self.alphas, taus, score, worst, dex, circular)
+        if modes:
+            grid.either, grid.mode = worst.copy(), np.zeros(worst.shape, dtype=np.int8)
+            grid.either[kk, jj], grid.mode[kk, jj] = values[2], values[3]
+        return grid
 
 
 def used_arc(used: np.ndarray):
@@ -196,8 +207,22 @@ class KnotSummary:
             flat.argmax(axis=1), grid.worst.reshape(k, -1).argmax(axis=1),
             np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf))
 
+    PER_KNOT = ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")
+
     @staticmethod
     def concatenate(parts: list["KnotSummary"]) -> "KnotSummary":
         return KnotSummary(parts[0].taus, parts[0].circular_tau,
-                           *(np.concatenate([getattr(p, f) for p in parts]) for f in
-                             ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")))
+                           *(np.concatenate([getattr(p, f) for p in parts]) for f in KnotSummary.PER_KNOT))
+
+    @staticmethod
+    def merged(k: int, parts: list[tuple[np.ndarray, "KnotSummary", np.ndarray]]) -> "KnotSummary":
+        """K knots' summary from parts (where (k_i,), summary, which of its knots (k_i,))."""
+        first = parts[0][1]
+        fields = []
+        for f in KnotSummary.PER_KNOT:
+            ref = getattr(first, f)
+            out = np.empty((k, *ref.shape[1:]), ref.dtype)
+            for where, summary, which in parts:
+                out[where] = getattr(summary, f)[which]
+            fields.append(out)
+        return KnotSummary(first.taus, first.circular_tau, *fields)

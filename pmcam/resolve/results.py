@@ -22,8 +22,11 @@ class SegmentKnots:
     """Knots of one cutting segment (samples lo..hi-1) with the grid summary for maps.
 
     s, alpha, tau : (K,) knot path parameters and the chosen angles (alpha unwrapped).
-    best_over_tau : (K, m) best feasible dexterity at each alpha, NaN where infeasible.
+    best_over_tau : (K, m) best feasible dexterity at each alpha of ``alphas`` (m,), the
+        segment's alpha grid (finer than the settings' where a thin passage refined it),
+        NaN where infeasible.
     frames : the knots' tool frames (for baselines and checks).
+    failures : samples and knot-interval midpoints that fail with this choice (0: planned).
     """
     lo: int
     hi: int
@@ -33,6 +36,19 @@ class SegmentKnots:
     best_over_tau: np.ndarray
     summary: KnotSummary
     frames: KnotFrames
+    alphas: np.ndarray
+    failures: int = 0
+    connected: bool = True     # the DP found a path through every island of feasible knots
+    died: tuple = ()           # (s0, s1): the knot interval where the DP's reachable set died
+
+    def closing(self) -> tuple[float, float] | None:
+        """The path parameters (s0, s1) where the feasible set dies: the span of the knots
+        with no feasible state, else the interval where the DP's reachable set died (None:
+        neither)."""
+        infeasible = np.flatnonzero(~self.summary.feasible)
+        if infeasible.size:
+            return float(self.s[infeasible[0]]), float(self.s[infeasible[-1]])
+        return self.died or None
 
     def curves(self, s) -> tuple[np.ndarray, np.ndarray]:
         """alpha(s) and tau(s) between the knots (:func:`pmcam.resolve.smooth.knot_curves`)."""
@@ -49,6 +65,8 @@ class RowReport:
     kappa_v: float
     kappa_w: float
     violations: list    # {constraint, value, limit}, most violated first
+    modes: tuple = ()   # the working modes (signs of det(J_a)) in which some state is feasible
+    margin: float = 0.0  # the largest worst normalised margin of any state (>= 0: feasible)
 
 
 @dataclass
@@ -74,6 +92,8 @@ class Resolution:
     segments: list[SegmentKnots]
     infeasible: list[RowReport]        # rows no choice (or no smooth choice) fixes
     singular_crossings: list[tuple[int, int]]   # (first row, last row), dexterity 0 for every choice
+    closed: list[dict] = field(default_factory=list)   # rows where the reachable set dies, knots feasible
+    finest_step_deg: float | None = None   # the finest grid step tried (None: no segment was refined)
     comparison: dict = field(default_factory=dict)
 
     @property

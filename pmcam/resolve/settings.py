@@ -6,7 +6,8 @@ platform radius r (``smoothing_length``), as each field says.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 from ..dexterity import DEXTERITY_MEASURES
 
@@ -22,6 +23,9 @@ SEARCH_BLOCK = 2048
 #: and how much heavier a failing knot's weight grows each round.
 SMOOTHING_ROUNDS = 12
 SMOOTHING_PULL = 1000.0
+#: Rows that miss feasibility on the grid by less than this normalised margin (a share
+#: of a constraint's scale) are searched again on the finest grid.
+NEAR_MISS = 0.5
 #: Dexterity below this for every evaluated state marks a singular crossing.
 SINGULAR_DEXTERITY = 1e-3
 #: Slack on the tilt and torsion limits (rad) for poses computed through frame chains.
@@ -44,6 +48,13 @@ class ResolutionSettings:
     refine_rounds: int = 4           # coordinate-ascent rounds after the DP (step halves each)
     repair_rounds: int = 8           # rounds of bisecting knot intervals that fail
     smoothing_length: float = 0.6    # / r: shapes of alpha and tau shorter than this are smoothed
+    # Thin passages: a segment that fails on the grid is solved again with the alpha and
+    # torsion steps and the knot spacing halved (the transition width in cells kept, so
+    # the same rate in angle per length), down to this step. On seed the thinnest bands
+    # found are about 1.5 deg wide in torsion (the tool tilted 52.5 deg over the centre:
+    # torsion -19.5 to -18 deg); a 1.25 deg grid puts a line inside any band of that
+    # width, and each halving costs 4 times the grid evaluations and twice the knots.
+    finest_step_deg: float = 1.25
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -57,6 +68,8 @@ class ResolutionSettings:
             step = getattr(self, name)
             if not 0 < step <= 90 or abs(360 / step - round(360 / step)) > 1e-9:
                 raise ValueError(f"{name} must divide 360 and be at most 90, got {step}")
+        if not self.finest_step_deg > 0:
+            raise ValueError(f"finest_step_deg must be positive, got {self.finest_step_deg}")
 
     def lam(self, r: float) -> float:
         """lambda = smoothness * r^2 (length^2), for a platform radius r."""
@@ -65,3 +78,14 @@ class ResolutionSettings:
     def spacing(self, r: float) -> float:
         """The knot spacing (length unit) for a platform radius r."""
         return self.knot_spacing or r / KNOTS_PER_R
+
+    def refinements(self, r: float) -> list["ResolutionSettings"]:
+        """The finer settings a failing segment is solved with, coarsest first: steps and
+        knot spacing halved each level until both steps are at most ``finest_step_deg``;
+        the state grids of a chunk of knots stay about the same size in memory."""
+        coarsest = max(self.alpha_step_deg, self.torsion_step_deg)
+        levels = max(0, math.ceil(math.log2(coarsest / self.finest_step_deg) - 1e-9))
+        return [replace(self, alpha_step_deg=self.alpha_step_deg / 2 ** k,
+                        torsion_step_deg=self.torsion_step_deg / 2 ** k,
+                        knot_spacing=self.spacing(r) / 2 ** k,
+                        chunk_knots=max(64, self.chunk_knots // 4 ** k)) for k in range(1, levels + 1)]

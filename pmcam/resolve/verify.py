@@ -10,14 +10,16 @@ that does not depend on the sampling) and the segment is solved again, up to
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from .. import store
 from .grid import StateSpace
+from .passage import Outside
 from .results import SegmentKnots
-from .segment import solve_segment
+from .segment import GridCache, solve_segment
 from .settings import ResolutionSettings
 
 
@@ -70,31 +72,50 @@ def _split_points(seg: SegmentKnots, s_samples, bad, bad_mid) -> np.ndarray:
     return np.union1d(bad_mid, around)
 
 
-def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: int, alpha_ends, sign: float,
-                    passing: Callable[[int], Callable[[int], None]]):
+@dataclass
+class SegmentChoice:
+    """A segment's resolution: the knots that fail least (``seg.failures`` set), alpha and
+    tau at its samples (hi - lo,), the path parameters where it fails (samples and knot
+    midpoints), the grids of its last solve and the passes over the samples made."""
+    seg: SegmentKnots
+    alpha: np.ndarray
+    tau: np.ndarray
+    failing_s: np.ndarray
+    grids: GridCache
+    passes: int
+
+
+def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: int, alpha_ends,
+                    passing: Callable[[int], Callable[[int], None]], passes: int = 0,
+                    outside: Outside | None = None, final: bool = True) -> SegmentChoice:
     """Solve samples lo..hi-1 and repair it: the smoothed knots and, should they fail
     somewhere, the DP's own; bisect what fails (the DP's choice) and solve again.
-    ``passing(k)`` gives the progress callback of the k-th pass over the samples.
-    Returns the segment that fails least (the smoothed one on a tie) and its alpha and
-    tau at the samples."""
+    ``passing(k)`` gives the progress callback of the k-th pass over the samples (k
+    counts on from ``passes``). ``outside``: a finer level's window (see
+    :func:`pmcam.resolve.segment.solve_segment`); ``final``: no finer level follows (else
+    a segment with a knot that has no feasible state stops at its nearest states)."""
     extra = np.zeros(0)
-    passes = 0
     s_segment = space.path.s[lo:hi]
+    cache = GridCache()
     for round_ in range(settings.repair_rounds + 1):
         candidates = []
-        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, sign):
+        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside, quick=not final):
             a_s, t_s = to_samples(space, seg)
             bad = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
             passes += 1
             bad_mid = failing_midpoints(space, seg)
             candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
-            if candidates[-1][0] == 0:
+            # no repair (nor the other candidate) mends a knot without a feasible state,
+            # or knots the DP cannot join
+            hopeless = not seg.summary.feasible.all() or not seg.connected
+            if candidates[-1][0] == 0 or hopeless:
                 break
         _, seg, a_s, t_s, bad, bad_mid = candidates[-1]
         split = _split_points(seg, s_segment, bad, bad_mid)
-        hopeless = not seg.summary.feasible.all()
         if split.size == 0 or hopeless or round_ == settings.repair_rounds:
             break
         extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
-    _, seg, a_s, t_s, _, _ = min(candidates, key=lambda c: c[0])
-    return seg, a_s, t_s
+    failures, seg, a_s, t_s, bad, bad_mid = min(candidates, key=lambda c: c[0])
+    seg.failures = int(failures)
+    failing_s = np.concatenate([s_segment[bad], (seg.s[bad_mid] + seg.s[bad_mid + 1]) / 2])
+    return SegmentChoice(seg, a_s, t_s, failing_s, cache, passes)

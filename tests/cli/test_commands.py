@@ -31,7 +31,9 @@ def test_check_refuses_with_rows_constraints_and_json(tmp_path):
     report = json.loads(out.read_text())
     assert len(report["rows"]) == 201
     row = report["rows"][0]
-    assert set(row) == {"row", "line", "feasible", "alpha_deg", "torsion_deg", "kappa_v", "kappa_w", "violations"}
+    assert set(row) == {"row", "line", "feasible", "alpha_deg", "torsion_deg", "kappa_v", "kappa_w", "violations",
+                        "modes"}
+    assert report["machine_mode"] == 1 and all(r["modes"] == [] for r in report["rows"])   # singular in both
     assert row["row"] == 1 and row["line"] == 3 and row["feasible"] is False
     assert row["violations"] and set(row["violations"][0]) == {"constraint", "value", "limit"}
 
@@ -62,7 +64,9 @@ def test_plan_refusal_exits_1_and_names_rows(tmp_path, monkeypatch):
     result = run("plan", SAMPLES / "crossing_6axis.csv")
     assert result.exit_code == 1
     assert "infeasible rows:" in result.output
-    assert "pmcam: refused: 201 of 201 poses cannot be made feasible; nothing was planned" in result.output
+    assert ("pmcam: refused: 201 of 201 poses cannot be made feasible on grids refined down to 1.25 deg; "
+            "nothing was planned") in result.output
+    assert "singular crossing at rows 144-148" in result.output
 
 
 @pytest.mark.parametrize("content, message", [

@@ -95,24 +95,25 @@ def test_optimum_beats_both_baselines(resolutions, name):
 
 
 # The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
-# choice can make; the planner keeps 84 % of it with the C2 B-spline between knots (86 %
-# with the kinked linear interpolation it replaced; the closing note reports the figure).
-# The rapids' first arc keeps the rest pose's (negative) torsion so that a positioning
-# move can reach it: 0.146 there against 0.174 on the positive side, which no move from
-# rest reaches (untwisted_rapid_5axis.csv is that case) and greedy's 0.193.
+# choice can make; the planner keeps 85 % of it with the C2 B-spline between knots.
+# The rapids' first arc keeps the rest configuration's working mode (greedy too): 0.146
+# against greedy's 0.191.
 MIN_SHARE = {"helix_5axis.csv": 0.83, "rapids_5axis.csv": 0.75}
-# ... and on that side its arcs, each shorter than the smoothing length, swing the centre
-# limb further: L6 + L7 travel 0.36 of greedy's unsmoothed, 0.39 smoothed.
-TRAVEL_SHARE = {"rapids_5axis.csv": 0.40}
+# The per-pose greedy baseline stays in the rest's working mode as every plan does (it
+# used to pick states of the other mode too, and counted the slider travel of jumps
+# between the modes, which no motion makes: a third of that travel was the bound then).
+# Measured against the greedy of the mode, L6 + L7 travel: helix 0.52, APT helix 0.53,
+# rapids 0.56, raster 0.66, circle 0.32, crossing 0.06.
+TRAVEL_SHARE = {"raster_5axis.csv": 0.70, "circle_6axis.csv": 1 / 3, "crossing_5axis.csv": 0.1}
 
 
 @pytest.mark.parametrize("name", PLANNED)
-def test_smooth_choice_keeps_dexterity_with_a_third_of_the_travel(resolutions, name):
+def test_smooth_choice_keeps_dexterity_with_less_travel(resolutions, name):
     c = resolutions[name].comparison
     chosen, greedy = c["chosen"], c["greedy"]
     assert chosen["min_dexterity"] >= MIN_SHARE.get(name, 0.90) * greedy["min_dexterity"]
     travel = chosen["travel_L6"] + chosen["travel_L7"]
-    assert travel <= TRAVEL_SHARE.get(name, 1 / 3) * (greedy["travel_L6"] + greedy["travel_L7"])
+    assert travel <= TRAVEL_SHARE.get(name, 0.6) * (greedy["travel_L6"] + greedy["travel_L7"])
     assert chosen["max_dalpha_ds_deg"] < greedy["max_dalpha_ds_deg"] / 10
 
 
@@ -212,9 +213,10 @@ def test_other_objectives_plan_the_raster(seed, objective):
     np.testing.assert_array_equal(r.dex, measure)
 
 
-def test_a_torsion_sign_change_is_refused_in_the_band_only(seed):
-    """Six-axis: torsion from -45 to +45 deg at tilt 40; only the rows around torsion 0
-    fail, each on a dexterity constraint."""
+def test_a_torsion_sign_change_is_refused_in_the_band_and_beyond_it_for_the_mode(seed):
+    """Six-axis: torsion from -45 to +45 deg at tilt 40; the rows around torsion 0 fail on
+    a dexterity constraint (feasible in no mode), and the rows of positive torsion beyond
+    the band are feasible only in the other working mode (det(J_a) < 0)."""
     from pmcam.report import plan_report, row_ranges
     t = np.linspace(0, 1, 41)
     tau = np.radians(-45 + 90 * t)
@@ -224,11 +226,15 @@ def test_a_torsion_sign_change_is_refused_in_the_band_only(seed):
     tp = Toolpath("band", positions, None, euler, None, np.full(n, np.nan), np.zeros(n, bool), np.arange(n) + 2)
     report = plan_report(seed, tp, resolve(seed, tp))
     assert report["feasible"] is False
-    groups = row_ranges(report["rows"], include_feasible=True)
-    assert {g["constraint"] for g in groups} <= {"kappa_v", "kappa_w", "sigma_min_ja"}
-    bad = sorted(r["row"] for r in report["rows"])
-    assert 1 < bad[0] and bad[-1] < 41
-    assert all(abs(-45 + 90 * (row - 1) / 40) < 30 for row in bad)
+    def torsion(row):
+        return -45 + 90 * (row - 1) / 40
+    band = [r for r in report["rows"] if r["violations"][0]["constraint"] != "working_mode"]
+    other = [r for r in report["rows"] if r["violations"][0]["constraint"] == "working_mode"]
+    assert {r["violations"][0]["constraint"] for r in band} <= {"kappa_v", "kappa_w", "sigma_min_ja"}
+    assert band and all(abs(torsion(r["row"])) < 30 and r["modes"] == [] for r in band)
+    assert 1 < min(r["row"] for r in band)
+    assert other and all(torsion(r["row"]) > 0 and r["modes"] == [-1] for r in other)
+    assert max(r["row"] for r in band) < min(r["row"] for r in other) and max(r["row"] for r in other) == 41
 
 
 def test_a_row_feasible_alone_but_unreached_is_labelled():

@@ -6,7 +6,7 @@ from pmcam.resolve import resolve
 from pmcam.timing import TimingSettings, check_move, time_plan
 from pmcam.toolpath import read_toolpath
 
-from conftest import SAMPLES
+from conftest import SAMPLES, output_modes
 
 
 TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5axis.csv", "rapids_5axis.csv"]
@@ -22,6 +22,15 @@ def plans():
         res = resolve(machine, tp, compare=False)
         out[name] = (machine, tp, res, time_plan(machine, tp, res))
     return out
+
+
+@pytest.mark.parametrize("name", TIMED)
+def test_det_ja_keeps_the_rests_sign_on_every_output_sample(plans, name):
+    """The plan stays in the rest configuration's working mode (det(J_a) > 0 on seed) at
+    every output sample, cuts and positioning moves alike."""
+    machine, _, res, timing = plans[name]
+    modes = output_modes(machine, res, timing)
+    assert len(modes) == len(timing.samples.t) and np.all(modes == 1)
 
 
 @pytest.mark.parametrize("name", TIMED)
@@ -98,14 +107,18 @@ def test_feed_reductions_name_a_limit(plans):
             assert limit == "jerk" or limit.split()[0] in {"L1", "L2", "L3", "L4", "L5", "L6", "L7"}
 
 
-def test_a_move_across_the_untwisted_band_is_refused_naming_it(seed):
-    """The untwisted-rapid sample's first arc admits only positive torsion, the rest pose negative:
-    no positioning move can join them, and the refusal says which move."""
+def test_a_path_needing_the_other_mode_is_refused_before_any_move(seed):
+    """The untwisted-rapid sample's first arc is feasible from row 26 on only in the other
+    working mode (positive torsion), which no positioning move from rest can reach: the
+    resolution refuses it naming the rows and the reason, and nothing is timed."""
     from pmcam.errors import RefusedError
+    from pmcam.report import plan_report, refusal_reason
     tp = read_toolpath(SAMPLES / "untwisted_rapid_5axis.csv", seed)
     res = resolve(seed, tp, compare=False)
-    assert res.ok
-    with pytest.raises(RefusedError, match="the positioning move from the rest configuration to row 1 "):
+    assert not res.ok
+    assert "14 of them (rows 26-39) are feasible only in the other working mode" in refusal_reason(
+        plan_report(seed, tp, res))
+    with pytest.raises(RefusedError, match="the path was not resolved feasibly"):
         time_plan(seed, tp, res)
 
 

@@ -1,0 +1,95 @@
+"""Thin passages: where the feasible band in (torsion, alpha) is thinner than the grid,
+the segment is solved again on finer grids, locally, down to the finest step."""
+
+import numpy as np
+import pytest
+
+from pmcam.resolve import ResolutionSettings, resolve
+from pmcam.resolve.dp import RunProblem, dp, solve_run
+from pmcam.resolve.passage import upsampled
+from pmcam.toolpath import Toolpath
+
+
+def spiral(peak_deg: float, n: int = 800) -> Toolpath:
+    """The tool axis over the centre leaning from tilt 46 to ``peak_deg`` and back (the
+    passage of samples/thin_passage_5axis.csv, without its lead-in): at tilt 52.5 the
+    feasible band is about 1.5 deg wide in torsion, at 52.7 it is gone in the rest's mode."""
+    u = np.linspace(0.0, 1.0, n)
+    tilt = np.radians(46.0 + (peak_deg - 46.0) * np.sin(np.pi * u) ** 2)
+    axes = np.column_stack([np.sin(tilt), np.zeros(n), np.cos(tilt)])
+    positions = np.column_stack([np.zeros(n), np.zeros(n), np.full(n, 2.0)])
+    return Toolpath("spiral", positions, axes, None, None, np.full(n, 30.0), np.zeros(n, bool), np.arange(n) + 2)
+
+
+def test_the_band_is_thinner_than_the_coarse_grid_and_the_finer_grid_plans_it(seed):
+    """On the 5 deg grid alone the passage is refused; refined down to 1.25 deg (the
+    default) it plans, and the timed plan passes every constraint at every output sample
+    (forward kinematics of the executed actuator values)."""
+    from pmcam.log.writer import sample_poses
+    from pmcam.constraints import evaluate_constraints
+    from pmcam.timing import time_plan
+    tp = spiral(52.55)
+    coarse = resolve(seed, tp, ResolutionSettings(finest_step_deg=5.0), compare=False)
+    assert not coarse.ok and coarse.finest_step_deg is None
+    fine = resolve(seed, tp, compare=False)
+    assert fine.ok and fine.finest_step_deg == 1.25
+    assert len(fine.segments[0].alphas) == 288                 # the segment's own, finer grid
+    timing = time_plan(seed, tp, fine)
+    poses, alphas = sample_poses(seed, timing.samples, fine)
+    worst = evaluate_constraints(seed, poses, alphas[:, None]).worst[:, 0]
+    assert len(worst) == len(timing.samples.t) and worst.min() >= -1e-9
+
+
+def test_a_closed_passage_is_refused_naming_the_rows_and_the_finest_step(seed):
+    """At tilt 52.7 the band of the rest's working mode closes: refused on the finest grid,
+    naming the rows that only the other mode holds, in seconds."""
+    import time
+    from pmcam.report import plan_report, refusal_reason
+    tp = spiral(52.7)
+    start = time.perf_counter()
+    r = resolve(seed, tp)
+    assert not r.ok and time.perf_counter() - start < 60      # (seconds here; minutes before)
+    reason = refusal_reason(plan_report(seed, tp, r))
+    assert reason.startswith("76 of 800 poses cannot be made feasible on grids refined down to 1.25 deg; "
+                             "76 of them (rows 363-438) are feasible only in the other working mode")
+
+
+def test_the_dp_says_where_its_reachable_set_dies():
+    """Two runs of feasible cells that no transition joins: no path, and the knot where the
+    forward reachable set empties."""
+    score = np.full((6, 1, 36), -np.inf)
+    score[:3, 0, 0:4] = 1.0
+    score[3:, 0, 18:22] = 1.0
+    run = RunProblem(np.linspace(0, 1, 6), lambda u, v: (score[u:v], np.isfinite(score[u:v])), 1e-3, 1.0,
+                     36, 1, 4, 0.0, False, 4)
+    choice = solve_run(run)
+    assert not choice.found and choice.died_at == 3
+
+
+def test_upsampled_states_sit_on_every_second_cell_and_pass_between_feasible_neighbours():
+    scores = np.full((1, 3, 4), -np.inf, dtype=np.float32)
+    scores[0, 0, 1] = scores[0, 0, 2] = 0.5
+    scores[0, 1, 2] = 0.25
+    fine, through = upsampled(scores, np.isfinite(scores), circular_tau=False)
+    assert fine.shape == (1, 5, 8)
+    np.testing.assert_array_equal(fine[:, ::2, ::2], scores)
+    assert np.isneginf(fine[:, 1::2]).all() and np.isneginf(fine[:, :, 1::2]).all()
+    assert through[0, 0, 3] and not through[0, 0, 1]          # between (0,1)-(0,2); not (0,0)-(0,1)
+    assert through[0, 1, 4] and not through[0, 1, 2]          # between (0,2)-(1,2) along torsion
+    assert not through[0, 1, 3]                               # the corner needs all four
+
+
+@pytest.mark.parametrize("shift", [1, 2])
+def test_a_band_moving_on_the_coarse_grid_is_followed_on_the_finer_lattice(shift):
+    """A feasible band moving ``shift`` coarse cells a knot: the DP finds it on the coarse
+    grid, and on its upsampled finer lattice with widths twice as many cells."""
+    k, m = 8, 36
+    score = np.full((k, 1, m), -np.inf)
+    for i in range(k):
+        score[i, 0, (shift * i + np.arange(3)) % m] = 1.0
+    w = np.full(k - 1, 4, dtype=np.int64)
+    _, _, found = dp(score, np.isfinite(score), np.ones(k), np.zeros(k - 1), np.zeros(k - 1), w, w, False)
+    fine, through = upsampled(score.astype(np.float32), np.isfinite(score), circular_tau=False)
+    ia, _, found_fine = dp(fine.astype(np.float64), through, np.ones(k), np.zeros(k - 1), np.zeros(k - 1),
+                           2 * w, 2 * w, False)
+    assert found and found_fine and np.all(ia % 2 == 0)
