@@ -2,9 +2,11 @@
 
 A move is first tried as ruckig's jerk-limited, time-synchronised move of all seven
 actuators (straight in joint space), checked along the way by forward kinematics
-against every workspace constraint. One that leaves the workspace is replaced by a
-straight path in tilt-and-torsion pose coordinates, its centre-limb angle resolved like
-a toolpath (either way round the tilt azimuth), or by legs through one via pose with the
+against every workspace constraint. One that leaves the workspace is planned in the
+machine's configuration space by OMPL (:mod:`pmcam.timing.planner`), timed jerk-limited
+and checked by forward kinematics at every output sample; should that fail, a straight
+path in tilt-and-torsion pose coordinates, its centre-limb angle resolved like a
+toolpath (either way round the tilt azimuth), or legs through one via pose with the
 centre limb turned at a fixed pose where legs meet. Units: seconds, the machine length
 unit, rad; poses (6,) platform poses in the base frame.
 """
@@ -160,6 +162,26 @@ def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, setti
     return None
 
 
+def ompl_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings
+              ) -> Timed | None:
+    """A positioning move planned in configuration space by OMPL
+    (:mod:`pmcam.timing.planner`) and timed as a path without a feed; None where no path
+    is found."""
+    from .planner import configuration, distance, plan_configurations, poses_of
+    configs = plan_configurations(machine, configuration(start_pose, start_alpha), configuration(end_pose, end_alpha))
+    if configs is None:
+        return None
+    steps = np.array([distance(machine, a, b) for a, b in zip(configs[:-1], configs[1:])])
+    keep = np.concatenate([[True], steps > 1e-12])
+    configs, s = configs[keep], np.concatenate([[0.0], np.cumsum(steps[keep[1:]])])
+    poses, alphas = poses_of(configs)
+    q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
+    n = len(s)
+    timed = time_path(machine, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
+    timed.samples.row[:] = np.nan
+    return timed
+
+
 def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, target_pose, target_alpha,
                 settings: TimingSettings, resolution_settings: ResolutionSettings, label="a positioning move"):
     """The positioning move between two configurations (actuators (7,), poses (6,),
@@ -172,6 +194,9 @@ def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, ta
         return check_move(machine, samples, start_pose, target_pose, step)[0]
     if np.allclose(start_q, target_q) or valid(move):
         return move, False, float(move.t[-1])
+    planned = ompl_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings)
+    if planned is not None and valid(planned.samples):
+        return planned.samples, True, planned.optimum
     for long_way in (False, True):
         timed = pose_path_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings,
                                resolution_settings, long_way)

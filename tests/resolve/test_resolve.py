@@ -217,7 +217,7 @@ def test_a_torsion_sign_change_is_refused_in_the_band_and_beyond_it_for_the_mode
     """Six-axis: torsion from -45 to +45 deg at tilt 40; the rows around torsion 0 fail on
     a dexterity constraint (feasible in no mode), and the rows of positive torsion beyond
     the band are feasible only in the other working mode (det(J_a) < 0)."""
-    from pmcam.report import plan_report, row_ranges
+    from pmcam.report import plan_report
     t = np.linspace(0, 1, 41)
     tau = np.radians(-45 + 90 * t)
     euler = np.column_stack([np.zeros_like(t), np.full_like(t, np.radians(40)), tau])

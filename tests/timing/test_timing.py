@@ -249,3 +249,30 @@ def test_a_very_slow_feed_runs_at_the_feed_within_every_limit(seed):
     assert np.all(np.abs(v) <= act.velocity_max * (1 + 1e-3))
     assert np.all(np.abs(a) <= act.acceleration_max * (1 + 1e-3))
     assert np.all(np.abs(np.diff(a, axis=0)) / 1e-3 <= act.jerk_max * (1 + 1e-3))
+
+
+def test_an_ompl_move_goes_around_what_the_straight_move_crosses(seed):
+    """From tilt 40 at azimuth 0 to azimuth 180 (torsion -45 both): the straight joint-space
+    move passes a passive-joint limit; OMPL's move goes around, and every output sample,
+    by forward kinematics, keeps every constraint and the working mode."""
+    from pmcam.constraints import evaluate_constraints
+    from pmcam.timing.positioning import ompl_move
+
+    def pose(azimuth):
+        a = np.radians(azimuth)
+        return np.array([0.0, 0.0, 2.0, a, np.radians(40.0), np.radians(-45.0) - a])
+
+    def best_alpha(p):
+        alphas = np.radians(np.arange(-180.0, 180.0, 5.0))
+        r = evaluate_constraints(seed, p[None], alphas)
+        return float(alphas[np.argmax(np.where(r.feasible[0], r.dexterity.kappa_v[0], -1.0))])
+    a, b = pose(0.0), pose(180.0)
+    alpha_a, alpha_b = best_alpha(a), best_alpha(b)
+    qa, qb = (inverse_kinematics(seed.geometry, p[None], [al]).actuators[0, 0] for p, al in ((a, alpha_a), (b, alpha_b)))
+    from pmcam.timing import ruckig_move
+    ok, _, constraint = check_move(seed, ruckig_move(seed, qa, qb, 1000.0), a, b, 5)
+    assert not ok and constraint.startswith("passive_")
+    timed = ompl_move(seed, a, alpha_a, b, alpha_b, TimingSettings())
+    assert timed is not None
+    np.testing.assert_allclose(timed.samples.position[[0, -1]], [qa, qb], atol=1e-9)
+    assert check_move(seed, timed.samples, a, b, 1) == (True, None, None)
