@@ -116,6 +116,15 @@ def _pose_line(machine: Machine, a, b, long_way: bool):
     return np.column_stack([a[:3] + u * (b[:3] - a[:3]), phi, a[4] + u[:, 0] * (b[4] - a[4]), tau - phi]), distance
 
 
+def _timed_move(machine: Machine, s, q, settings: TimingSettings) -> Timed:
+    """A positioning path (path parameter s (k,), actuators q (k, 7)) timed rest to rest
+    without a feed; its samples cut no row (NaN)."""
+    n = len(s)
+    timed = time_path(machine, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
+    timed.samples.row[:] = np.nan
+    return timed
+
+
 def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
                    resolution_settings: ResolutionSettings, long_way: bool = False, pinned: bool = True
                    ) -> Timed | None:
@@ -126,7 +135,6 @@ def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alph
     feasible choice exists."""
     a, b = np.asarray(start_pose, dtype=float), np.asarray(end_pose, dtype=float)
     poses, distance = _pose_line(machine, a, b, long_way)
-    n = len(poses)
     tools = machine.platform_to_tool_poses(poses_to_transforms(poses))
     path = Toolpath.of_tool_frames("positioning move", tools[:, :3, 3], transforms_to_poses(tools)[:, 3:])
     # enough knots that alpha can travel between its pinned ends through feasible cells
@@ -134,8 +142,7 @@ def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alph
     res = resolve(machine, path, fine, compare=False, alpha_ends=(start_alpha, end_alpha) if pinned else None)
     if not res.ok:
         return None
-    timed = time_path(machine, res.s, res.actuators, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
-    timed.samples.row[:] = np.nan
+    timed = _timed_move(machine, res.s, res.actuators, settings)
     timed.alpha_ends = (float(res.alpha[0]), float(res.alpha[-1]))
     return timed
 
@@ -156,9 +163,7 @@ def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, setti
         q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
         rho = float(np.hypot(q[0, 5] - q[-1, 5], q[0, 6] - q[-1, 6])) or 1.0
         s = np.abs(alphas - alpha_from) * max(rho, machine.geometry.r)
-        timed = time_path(machine, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
-        timed.samples.row[:] = np.nan
-        return timed
+        return _timed_move(machine, s, q, settings)
     return None
 
 
@@ -176,10 +181,7 @@ def ompl_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, se
     configs, s = configs[keep], np.concatenate([[0.0], np.cumsum(steps[keep[1:]])])
     poses, alphas = poses_of(configs)
     q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
-    n = len(s)
-    timed = time_path(machine, s, q, np.zeros(n), np.full(n, np.inf), np.full(n, np.nan), settings)
-    timed.samples.row[:] = np.nan
-    return timed
+    return _timed_move(machine, s, q, settings)
 
 
 def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, target_pose, target_alpha,
