@@ -38,11 +38,20 @@ def worst_of_free(machine: Machine, poses: np.ndarray, chunk: int = FREE_CHUNK) 
 
 
 def evaluate_states(machine: Machine, poses: np.ndarray, alphas, objective: str,
-                    chunk: int = STATE_CHUNK, modes: bool = False) -> tuple[np.ndarray, ...]:
+                    chunk: int = STATE_CHUNK) -> tuple[np.ndarray, np.ndarray]:
     """Dexterity and worst normalised margin of poses (N, 6; length unit, rad) at alphas
-    ((m,) or (N, m), rad). Returns ``dex`` and ``worst``, each (N, m); with ``modes`` also
-    the worst margin of every constraint but the working mode and each state's mode (the
-    sign of det(J_a)), each (N, m)."""
+    ((m,) or (N, m), rad), each (N, m)."""
+    return _states(machine, poses, alphas, objective, chunk, modes=False)
+
+
+def evaluate_states_by_mode(machine: Machine, poses: np.ndarray, alphas, objective: str,
+                            chunk: int = STATE_CHUNK) -> tuple[np.ndarray, ...]:
+    """As :func:`evaluate_states`, and also the worst margin of every constraint but the
+    working mode and each state's mode (the sign of det(J_a)): four (N, m) arrays."""
+    return _states(machine, poses, alphas, objective, chunk, modes=True)
+
+
+def _states(machine: Machine, poses: np.ndarray, alphas, objective: str, chunk: int, modes: bool):
     n = poses.shape[0]
     alphas = np.asarray(alphas, dtype=float)
     m = alphas.shape[-1]
@@ -91,9 +100,9 @@ class StateSpace:
         else:
             self.taus = np.zeros(1)
 
-    def evaluate(self, poses: np.ndarray, alphas, modes: bool = False) -> tuple[np.ndarray, ...]:
+    def evaluate(self, poses: np.ndarray, alphas) -> tuple[np.ndarray, np.ndarray]:
         """:func:`evaluate_states` with this space's machine and objective."""
-        return evaluate_states(self.machine, poses, alphas, self.objective, modes=modes)
+        return evaluate_states(self.machine, poses, alphas, self.objective)
 
     def limited_poses(self, positions, rotations, pinned, taus):
         """Platform poses (K, len(taus), 6) at every torsion of ``taus`` (the file's where
@@ -150,7 +159,8 @@ class StateSpace:
             nearest = np.where(keep, free_worst, -np.inf)[none]
             full[none] = keep[none] & (nearest == nearest.max(axis=1, keepdims=True))
         kk, jj = np.nonzero(full)
-        values = self.evaluate(poses[kk, jj], self.alphas, modes)
+        evaluate = evaluate_states_by_mode if modes else evaluate_states
+        values = evaluate(self.machine, poses[kk, jj], self.alphas, self.objective)
         dex[kk, jj], worst[kk, jj] = values[:2]
         score = np.where(worst >= 0, np.nan_to_num(dex, nan=0.0), -np.inf).astype(np.float64)
         grid = StateGrid(self.alphas, taus, score, worst, dex, circular)
