@@ -42,9 +42,8 @@ def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
     resolution = resolve(machine, toolpath, options.resolution, compare=False)
     if options.all_rows:
         settings = options.resolution
-        finest = (settings.refinements(machine.geometry.r) or [settings])[-1]
         rows = search_rows(StateSpace(machine, resolution.path, settings), np.arange(len(toolpath)),
-                           StateSpace(machine, resolution.path, finest))
+                           StateSpace(machine, resolution.path, settings.finest(machine.geometry.r)))
     else:
         rows = resolution.infeasible
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)

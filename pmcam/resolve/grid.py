@@ -220,11 +220,6 @@ class KnotSummary:
     PER_KNOT = ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")
 
     @staticmethod
-    def concatenate(parts: list["KnotSummary"]) -> "KnotSummary":
-        return KnotSummary(parts[0].taus, parts[0].circular_tau,
-                           *(np.concatenate([getattr(p, f) for p in parts]) for f in KnotSummary.PER_KNOT))
-
-    @staticmethod
     def merged(k: int, parts: list[tuple[np.ndarray, "KnotSummary", np.ndarray]]) -> "KnotSummary":
         """K knots' summary from parts (where (k_i,), summary, which of its knots (k_i,))."""
         first = parts[0][1]

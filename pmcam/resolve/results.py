@@ -38,8 +38,12 @@ class SegmentKnots:
     frames: KnotFrames
     alphas: np.ndarray
     failures: int = 0
-    connected: bool = True     # the DP found a path through every island of feasible knots
     died: tuple = ()           # (s0, s1): the knot interval where the DP's reachable set died
+
+    @property
+    def connected(self) -> bool:
+        """The DP found a path through every island of feasible knots."""
+        return not self.died
 
     def closing(self) -> tuple[float, float] | None:
         """The path parameters (s0, s1) where the feasible set dies: the span of the knots

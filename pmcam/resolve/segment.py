@@ -211,5 +211,5 @@ def solve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: 
             alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
             alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
         out.append(SegmentKnots(lo, hi, s_k, alpha, tau, summary.best_over_tau, summary, frames, space.alphas,
-                                connected=not died, died=died))
+                                died=died))
     return out

@@ -79,6 +79,10 @@ class ResolutionSettings:
         """The knot spacing (length unit) for a platform radius r."""
         return self.knot_spacing or r / KNOTS_PER_R
 
+    def finest(self, r: float) -> "ResolutionSettings":
+        """The finest of :meth:`refinements` (these settings where there is none)."""
+        return (self.refinements(r) or [self])[-1]
+
     def refinements(self, r: float) -> list["ResolutionSettings"]:
         """The finer settings a failing segment is solved with, coarsest first: steps and
         knot spacing halved each level until both steps are at most ``finest_step_deg``;
