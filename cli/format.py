@@ -40,6 +40,12 @@ def format_timing(t: dict, unit: str) -> list[str]:
         for r in reds[:8]:
             rows = f"{r['first_row']}-{r['last_row']}" if r["last_row"] != r["first_row"] else str(r["first_row"])
             lines.append(f"  rows {rows:>11}: {r['limit']}")
+    reconfigurations = [mv for mv in t["moves"] if mv["kind"] == "reconfiguration"]
+    if reconfigurations:
+        lines.append(f"{len(reconfigurations)} reconfiguration(s) within the cut, at row(s) "
+                     + ", ".join(str(mv["from_row"]) for mv in reconfigurations)
+                     + f": each stops, backs off along the tool axis, changes branch and comes back; "
+                     f"{t['reconfiguration_time']:.3f} s added")
     for w in t["warnings"]:
         lines.append(f"note: {w}")
     return lines

@@ -61,6 +61,7 @@ def resolution_options(f):
 def timing_options(f):
     """Options of the time parameterisation and the log (see pmcam.timing, pmcam.log)."""
     from pmcam.log import LogSettings as L
+    from pmcam.resolve import ResolutionSettings as R
     from pmcam.timing import TimingSettings as T
     f = click.option("--feed", type=click.FloatRange(min=0, min_open=True), default=default(T, "feed"),
                      help="Feed, length units per minute (default: the file's feed column, else the machine's).")(f)
@@ -70,13 +71,20 @@ def timing_options(f):
                      show_default=True, help="Output samples per second.")(f)
     f = click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=default(L, "log_rate"),
                      show_default=True, help="Actuator states, frames and metrics logged per second.")(f)
+    f = click.option("--retract", type=click.FloatRange(min=0, min_open=True), default=None,
+                     help="How far the tool backs off along its axis to reconfigure, machine unit "
+                          "(default: the machine file's [tool] retract).")(f)
+    f = click.option("--reconfigure/--no-reconfigure", default=default(R, "reconfigure"), show_default=True,
+                     help="Where no continuous choice passes, stop the cut, back off, change branch and come "
+                          "back (--no-reconfigure refuses instead).")(f)
     return f
 
 
 def inputs_from(kw: dict):
     """InputOptions from (and taken out of) a command's keyword arguments."""
     from pmcam.inputs import InputOptions
-    return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"))
+    return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"),
+                        retract=kw.pop("retract", None))
 
 
 def resolution_from(kw: dict):
@@ -91,6 +99,7 @@ def plan_options_from(kw: dict, **outputs):
     from pmcam.log import LogSettings
     from pmcam.plan import PlanOptions
     from pmcam.timing import TimingSettings
-    return PlanOptions(inputs=inputs_from(kw), resolution=resolution_from(kw),
-                       timing=TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"), rate=kw.pop("rate")),
+    resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
+    timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"), rate=kw.pop("rate"))
+    return PlanOptions(inputs=inputs_from(kw), resolution=resolution, timing=timing,
                        logging=LogSettings(log_rate=kw.pop("log_rate")), **outputs)

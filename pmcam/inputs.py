@@ -15,6 +15,7 @@ class InputOptions:
     machine: str = "seed"                      # a machine file or a bundled machine's name
     work_offset: tuple | None = None           # workpiece origin X, Y, Z in the base frame, machine unit
     units: str | None = None                   # the toolpath's length unit (None: the machine's)
+    retract: float | None = None               # the tool's back-off to reconfigure (None: the machine file's)
 
     def load(self, toolpath_path, progress=None) -> tuple[Machine, Toolpath]:
         """The machine and the toolpath, or an :class:`pmcam.errors.InputError`.
@@ -22,9 +23,11 @@ class InputOptions:
         machine = load_machine(self.machine)
         if self.work_offset is not None:
             machine = machine.with_work_offset(self.work_offset)
+        if self.retract is not None:
+            machine = machine.with_retract(self.retract)
         return machine, read_toolpath(toolpath_path, machine, self.units, progress)
 
     def record(self) -> dict:
         """The options as the log's settings record keeps them."""
         return {"machine": self.machine, "work_offset": None if self.work_offset is None else list(self.work_offset),
-                "units": self.units}
+                "units": self.units, "retract": self.retract}

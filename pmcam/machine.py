@@ -89,6 +89,7 @@ class Machine:
     torsion_max: float                # rad
     tool_in_platform: np.ndarray      # (4, 4)
     feed_default: float               # length units per minute
+    retract: float                    # length unit: how far the tool backs off along its axis to reconfigure
     workpiece_in_base: np.ndarray     # (4, 4)
     rest_pose: np.ndarray             # (6,) platform pose, length unit and rad
     rest_alpha: float                 # rad
@@ -125,6 +126,12 @@ class Machine:
         settings["workpiece"]["origin"] = [float(v) for v in origin]
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
+    def with_retract(self, retract: float) -> "Machine":
+        """A copy whose tool backs off ``retract`` (length unit) to reconfigure."""
+        settings = _deep_copy(self.settings)
+        settings["tool"]["retract"] = float(retract)
+        return dataclasses.replace(self, retract=float(retract), settings=settings)
+
     # --- frames -----------------------------------------------------------------
     def tool_poses_to_platform(self, tool_in_workpiece: np.ndarray) -> np.ndarray:
         """Platform-in-base transforms (n, 4, 4) of tool (TCP) frames in the workpiece.
@@ -136,6 +143,17 @@ class Machine:
     def platform_to_tool_poses(self, platform_in_base: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`tool_poses_to_platform`: tool-in-workpiece transforms (n, 4, 4)."""
         return invert_transforms(self.workpiece_in_base) @ platform_in_base @ self.tool_in_platform
+
+    def tool_frames(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """TCP positions (k, 3) and tool axes (k, 3), base frame, of platform poses (k, 6)."""
+        tool = poses_to_transforms(poses) @ self.tool_in_platform
+        return tool[:, :3, 3], tool[:, :3, 2]
+
+    def backed_off(self, pose, distance: float) -> np.ndarray:
+        """The platform pose (6,) moved ``distance`` along the tool axis, its orientation kept."""
+        pose = np.array(pose, dtype=float)
+        pose[:3] += distance * self.tool_frames(pose[None])[1][0]
+        return pose
 
     def to_toml(self) -> str:
         """The machine as used, as a complete TOML file (for log attachments)."""
@@ -308,6 +326,7 @@ def _build(tree: dict, source: str) -> Machine:
         torsion_max=_angle(tree, "orientation.torsion_max_deg", source),
         tool_in_platform=tool,
         feed_default=_number(tree, "tool.feed_default", source, positive=True),
+        retract=_number(tree, "tool.retract", source, positive=True),
         workpiece_in_base=workpiece, rest_pose=rest,
         rest_alpha=math.radians(_number(tree, "rest.alpha_deg", source)),
         source=source, settings=tree)

@@ -40,7 +40,8 @@ class PlanOptions:
         r, t = self.resolution, self.timing
         return {**self.inputs.record(), "objective": r.objective, "smoothness": r.smoothness,
                 "torsion_weight": r.torsion_weight, "dexterity_floor": r.dexterity_floor, "feed": t.feed,
-                "tolerance": t.tolerance, "rate": t.rate, "log_rate": self.logging.log_rate}
+                "tolerance": t.tolerance, "rate": t.rate, "log_rate": self.logging.log_rate,
+                "reconfigure": r.reconfigure}
 
 
 @dataclass

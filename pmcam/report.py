@@ -104,7 +104,10 @@ def refusal_reason(report: dict) -> str:
     for c in report.get("closed_passages", []):
         parts.append(f"no continuous choice of the centre-limb angle{' and torsion' if report['five_axis'] else ''} "
                      f"passes rows {c['first_row']}-{c['last_row']} (lines {c['first_line']}-{c['last_line']}), "
-                     f"where the reachable set dies, though every row there is feasible on its own")
+                     f"where the reachable set dies, though every row there is feasible on its own"
+                     + (", and no branch goes on from there, so a reconfiguration cannot pass it either"
+                        if report.get("reconfigure", True) else
+                        " (--no-reconfigure: the cut may not stop there to change branch)"))
     return "; ".join(parts + ["nothing was planned"])
 
 
@@ -149,7 +152,9 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
         "machine_mode": int(machine_mode(machine)),
         "poses": toolpath_rows,
         "five_axis": toolpath.five_axis,
-        "segments": len(resolution.segments),
+        "segments": len(resolution.segments) - len(resolution.reconfigurations),
+        "reconfigure": resolution.settings.reconfigure,
+        "reconfigurations": [{"row": row + 1, "line": int(toolpath.lines[row])} for row in resolution.reconfigurations],
         "knots": int(sum(len(s.s) for s in resolution.segments)),
         "path_length": _num(resolution.s[-1] if toolpath_rows else 0.0),
         "objective": resolution.settings.objective,
@@ -187,12 +192,14 @@ def timing_report(timing) -> dict:
         "jerk_overhead": _num(timing.cutting_time / timing.cutting_optimum - 1.0) if timing.cutting_optimum > 0 else 0.0,
         "feed_share": _num(timing.feed_share), "max_tcp_deviation": _num(timing.max_tcp_deviation, 9),
         "samples": int(len(timing.samples.t)),
+        "reconfiguration_time": _num(sum(mv.duration for mv in timing.moves if mv.kind == "reconfiguration")),
         "moves": [{"kind": mv.kind, "from_row": None if mv.first_row is None else mv.first_row + 1,
                    "to_row": None if mv.last_row is None else mv.last_row + 1, "duration": _num(mv.duration),
                    "optimum": _num(mv.optimum), "replaced": mv.replaced} for mv in timing.moves],
         "feed_reductions": [{"first_row": r["first_row"] + 1, "last_row": r["last_row"] + 1, "limit": r["limit"]}
                             for r in timing.reductions],
         "warnings": list(timing.warnings),
+        "notices": [{"time": _num(t), "message": text} for t, text in timing.notices],
     }
 
 

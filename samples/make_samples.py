@@ -127,6 +127,26 @@ def thin_passage():
           "five-axis thin passage: tilt 52.55 over the centre, a 1.5 deg band (planned on a 1.25 deg grid)")
 
 
+#: Ends (x, y, z, phi, theta, psi; deg) of a six-axis swing along which the feasible
+#: centre-limb angles split: one branch (alpha near 10 deg) dies at row 46, another
+#: (alpha near 170 deg) is born at row 26; no continuous choice runs the whole way.
+SWITCH_ENDS = ((-0.175, -0.397, 2.293, 33.6326, 24.4079, -58.3843),
+               (-0.111, -0.054, 2.256, -71.2185, 51.1647, 28.9344))
+
+
+def switch(n=60):
+    """Six-axis swing whose centre-limb branch must change once within the cut (a
+    reconfiguration), straight in position and in the ZYZ angles."""
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    a, b = (np.array(e) for e in SWITCH_ENDS)
+    return [[*row, 30.0] for row in a + u * (b - a)]
+
+
+def reconfigure():
+    write("reconfigure_6axis.csv", ["x", "y", "z", "phi", "theta", "psi", "feed"], switch(),
+          "six-axis swing whose feasible centre-limb angles split: planned with one reconfiguration")
+
+
 def apt():
     """The helix as APT CLDATA, to show the APT reader."""
     lines = ["$$ pmcam sample: five-axis helix as APT CLDATA", "PARTNO/HELIX", "UNITS/MM",
@@ -141,4 +161,4 @@ def apt():
 
 
 if __name__ == "__main__":
-    helix(); raster(); flank(); rapids(); crossing(); thin_passage(); apt()
+    helix(); raster(); flank(); rapids(); crossing(); thin_passage(); reconfigure(); apt()

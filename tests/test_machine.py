@@ -28,7 +28,7 @@ def test_seed_dm_is_seed_in_decimetres(seed):
 
 def test_user_file_inherits_what_it_leaves_out(tmp_path, seed):
     m = Machine.from_toml(write_file(tmp_path, 'name = "mine"\n[tool]\nfeed_default = 120.0\n'))
-    assert m.name == "mine" and m.feed_default == 120.0
+    assert m.name == "mine" and m.feed_default == 120.0 and m.retract == seed.retract == 0.05
     assert m.geometry == seed.geometry
     np.testing.assert_array_equal(m.rest_pose, seed.rest_pose)
 
@@ -51,12 +51,13 @@ def test_machine_file_round_trips_through_to_toml(tmp_path, seed):
     ('[actuators]\njerk_max = [1, 1, 1, 1, 1, 1, 0]\n', "actuators.jerk_max[6]", "must be positive"),
     ('[orientation]\ntilt_max_deg = 0.0\n', "orientation.tilt_max_deg", "must be in"),
     ('[singularity]\nkappa_v_min = 1.5\n', "singularity.kappa_v_min", "at most 1"),
+    ('[tool]\nretract = 0\n', "tool.retract", "must be positive"),
     ('length_unit = "furlong"\n', "length_unit", "expected one of"),
     ('geometry = 3\n', "geometry", "expected a table"),
     ('[rest]\npose = [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]\n', "rest.pose", "rest configuration is outside"),
 ], ids=["unknown-top", "unknown-nested", "wrong-type", "negative-length", "pus-too-short",
         "centre-too-short", "min-above-max", "wrong-length", "zero-jerk", "zero-tilt",
-        "kappa-above-one", "bad-unit", "table-expected", "infeasible-rest"])
+        "kappa-above-one", "zero-retract", "bad-unit", "table-expected", "infeasible-rest"])
 def test_machine_file_errors_name_the_key_and_file(tmp_path, text, key, words):
     path = write_file(tmp_path, text)
     with pytest.raises(MachineFileError) as err:

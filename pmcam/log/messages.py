@@ -16,7 +16,7 @@ import numpy as np
 from ..frames import torsion, wrap_angle
 from ..kinematics import platform_geometry
 from ..machine import ACTUATOR_NAMES, Machine
-from .schemas import LOG_WARNING
+from .schemas import LOG_INFO, LOG_WARNING
 
 
 @dataclass
@@ -145,7 +145,11 @@ def scene(plan: LoggedPlan, machine: Machine, scale: float, step: int):
         yield ns, "/scene", {"deletions": [], "entities": entities}
 
 
-def notices(first_ns: int, warnings: list[str]):
-    for text in warnings:
-        yield first_ns, "/log", {"timestamp": stamp(first_ns), "level": LOG_WARNING, "message": text,
-                                 "name": "pmcam", "file": "", "line": 0}
+def notices(first_ns: int, warnings: list[str], timed: list[tuple[float, str]] = ()):
+    """The warnings at the start, then each timed notice ((seconds from the start, text),
+    in time order) at its time."""
+    entries = [(first_ns, LOG_WARNING, text) for text in warnings]
+    entries += [(first_ns + int(round(t * 1e9)), LOG_INFO, text) for t, text in timed]
+    for ns, level, text in entries:
+        yield ns, "/log", {"timestamp": stamp(ns), "level": level, "message": text,
+                           "name": "pmcam", "file": "", "line": 0}

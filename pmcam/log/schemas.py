@@ -38,4 +38,4 @@ SCHEMAS = {
         "tcp_speed": {"type": "number"}, "cutting": {"type": "boolean"}}},
 }
 
-LOG_WARNING = 3                  # foxglove.Log level
+LOG_INFO, LOG_WARNING = 2, 3      # foxglove.Log levels

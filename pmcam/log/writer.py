@@ -130,7 +130,7 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
     scale = LENGTH_UNITS_M[machine.length_unit]          # machine unit to metres
     plan = logged_plan(machine, toolpath, resolution, timing.samples, base, log)
     scene_step = max(1, int(round(log.log_rate / log.scene_rate)))
-    streams = (messages.notices(plan.stamps[0], warnings), messages.joints(plan, scale),
+    streams = (messages.notices(plan.stamps[0], warnings, timing.notices), messages.joints(plan, scale),
                messages.frames(plan, machine, scale), messages.tcp(plan, scale), messages.metrics(plan),
                messages.scene(plan, machine, scale, scene_step))
     metadata = {"version": __version__, "machine": machine.name, "command": command,

@@ -32,21 +32,24 @@ degrees in reports. Shapes: n samples, K knots, p torsion values, m alpha values
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import store
 from ..constraints import evaluate_constraints
+from ..frames import poses_to_transforms, transforms_to_poses
 from ..kinematics import inverse_kinematics
 from ..machine import Machine
 from ..toolpath import Toolpath
 from .diagnostics import compare_baselines, search_rows, singular_crossings
 from .grid import StateSpace, evaluate_states
 from .path import PathPoses, bracket
-from .results import Resolution, RowReport, SegmentKnots
-from .settings import OBJECTIVES, ResolutionSettings
+from .results import Entry, Resolution, RowReport, SegmentKnots
+from .settings import KNOTS_PER_R, OBJECTIVES, ResolutionSettings
 from .verify import resolve_segment
 
-__all__ = ["resolve", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
+__all__ = ["resolve", "resolve_poses", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
            "StateSpace", "search_rows", "evaluate_states", "bracket", "OBJECTIVES"]
 
 #: Shares of the progress of :func:`resolve`: the segments' passes, then the last pass.
@@ -105,13 +108,14 @@ def _window(path: PathPoses, lo: int, hi: int, choice, margin: float) -> tuple[f
     return max(float(path.s[lo]), where[0] - margin), min(float(path.s[hi - 1]), where[1] + margin)
 
 
-def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing, closed: list):
+def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing):
     """Samples lo..hi-1 resolved on the settings' grid and, where that fails, on finer
     grids in turn (thin passages), each finer level only in a window around what the
     last one failed (:mod:`pmcam.resolve.passage`): the first level that plans the
-    segment, else the finest level's attempt. A refined segment adds its finest step to
-    ``closed``, with the rows where the reachable set died if every knot there has a
-    feasible state (a passage shown closed)."""
+    segment, else the finest level's attempt. Returns (segment, alpha, tau, record):
+    record None where the settings' grid planned it, else the finest step tried, with the
+    rows where the reachable set died if every knot there has a feasible state (a
+    passage shown closed)."""
     margin = WINDOW_MARGIN * levels.machine.geometry.r
     choice, outside = None, None
     for level in range(len(levels)):
@@ -123,22 +127,112 @@ def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing, closed
         if choice.seg.failures == 0 or not choice.failing_s.size:
             break
     if not level:
-        return choice.seg, choice.alpha, choice.tau
-    closed.append({"finest_step_deg": max(settings.alpha_step_deg, settings.torsion_step_deg)})
+        return choice.seg, choice.alpha, choice.tau, None
+    record = {"finest_step_deg": max(settings.alpha_step_deg, settings.torsion_step_deg)}
     seg = choice.seg
     if seg.failures and seg.died and seg.summary.feasible.all():
         s = levels.path.s[lo:hi]     # (every knot has a feasible state: the passage closes between them)
-        closed[-1].update(first_row=lo + int(np.clip(np.searchsorted(s, seg.died[0], side="right") - 1, 0, hi - lo - 1)),
-                          last_row=lo + int(np.clip(np.searchsorted(s, seg.died[1], side="left"), 0, hi - lo - 1)))
-    return choice.seg, choice.alpha, choice.tau
+        record.update(first_row=lo + int(np.clip(np.searchsorted(s, seg.died[0], side="right") - 1, 0, hi - lo - 1)),
+                      last_row=lo + int(np.clip(np.searchsorted(s, seg.died[1], side="left"), 0, hi - lo - 1)))
+    return choice.seg, choice.alpha, choice.tau, record
+
+
+#: Knots along a path of poses resolved on its own (at most r / KNOTS_PER_R apart).
+POSE_PATH_KNOTS = 64
+#: Points of a back-off checked per platform radius r of its length (at least 3).
+BACK_OFF_POINTS_PER_R = 100
+#: Switch rows tried before a closed passage, the last its branch reaches first.
+SWITCH_TRIES = 8
+
+
+
+def resolve_poses(machine: Machine, poses: np.ndarray, distance: float, settings: ResolutionSettings,
+                  alpha_ends=None) -> Resolution:
+    """alpha resolved along platform poses (k, 6), their tool frames taken as a six-axis
+    path of length ``distance`` (rotations weighted by r), on knots close enough that
+    alpha can travel between pinned ends (``alpha_ends``, rad, None for a free end)
+    through feasible cells."""
+    tools = machine.platform_to_tool_poses(poses_to_transforms(poses))
+    path = Toolpath.of_tool_frames("positioning move", tools[:, :3, 3], transforms_to_poses(tools)[:, 3:])
+    fine = replace(settings, knot_spacing=min(machine.geometry.r / KNOTS_PER_R, max(distance, 1e-9) / POSE_PATH_KNOTS))
+    return resolve(machine, path, fine, compare=False, alpha_ends=alpha_ends)
+
+
+def _backs_off(levels: _Levels, row: int, alpha: float, tau: float) -> bool:
+    """Whether the tool can back off the machine's retract along its axis at ``row`` from
+    the state (alpha, tau), alpha free to follow (:func:`resolve_poses`)."""
+    machine = levels.machine
+    pose = levels.path.sample_poses(row, row + 1, np.array([tau]))[0]
+    n = max(3, int(np.ceil(machine.retract / machine.geometry.r * BACK_OFF_POINTS_PER_R)) + 1)
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    poses = pose + u * (machine.backed_off(pose, machine.retract) - pose)
+    return resolve_poses(machine, poses, machine.retract, levels.settings[0], (alpha, None)).ok
+
+
+def _switch(levels: _Levels, start: int, hi: int, passage: dict, passing):
+    """Where the cut from ``start`` may stop and change branch before ``passage`` (a
+    closed passage's record): the last row its branch reaches first, then rows further
+    back, until the branch that goes on from the row passes the passage and the tool
+    can back off from both states there (else the first switch that passes, whose move
+    timing then refuses by name). Returns (row, head piece, tail piece, tail's record),
+    or None where no branch passes."""
+    last = passage["first_row"]
+    step = max(1, (last - start) // SWITCH_TRIES)
+    first = None
+    for row in range(last, start, -step):
+        *tail, record = _resolve_thin(levels, row, hi, None, passing(row, hi))
+        if record and record.get("first_row", hi) <= passage["last_row"]:
+            break                      # no branch from here passes it: earlier rows hold none either
+        head = _resolve_thin(levels, start, row + 1, None, passing(start, row + 1))[:3]
+        if head[0].failures:
+            continue
+        first = first or (row, head, tuple(tail), record)
+        if _backs_off(levels, row, head[1][-1], head[2][-1]) and _backs_off(levels, row, tail[1][0], tail[2][0]):
+            return row, head, tuple(tail), record
+    return first
+
+
+def _entry(machine: Machine, path: PathPoses, row: int, alpha: float, tau: float) -> Entry:
+    """The configuration at ``row`` of a segment that begins there with a reconfiguration."""
+    pose = path.sample_poses(row, row + 1, np.array([tau]))
+    actuators = inverse_kinematics(machine.geometry, pose, np.array([[alpha]])).actuators[0, 0]
+    return Entry(float(alpha), float(tau), pose[0], actuators)
+
+
+def _resolve_pieces(levels: _Levels, lo: int, hi: int, alpha_ends, passing, closed: list, reconfigure: bool):
+    """Samples lo..hi-1 resolved (:func:`_resolve_thin`) as one piece or, where a passage
+    is shown closed and ``reconfigure`` allows, as pieces that meet at a row where the
+    cut stops and changes branch (a reconfiguration; the later piece's state there is
+    its :class:`Entry`). A switch is first tried at the last row the branch being
+    followed reaches, where every feasible state can be taken: no later switch exists
+    and none earlier reaches further, so the pieces are as few as any continuous choice
+    with switches allows; rows further back are tried where the tool cannot back off
+    there (:func:`_switch`). Returns [(segment, alpha, tau)]; ``closed`` receives each
+    piece's record."""
+    pieces, start = [], lo
+    *piece, record = _resolve_thin(levels, lo, hi, alpha_ends, passing(lo, hi))
+    while reconfigure and alpha_ends is None and record and "first_row" in record:
+        switch = _switch(levels, start, hi, record, passing)
+        if switch is None:
+            break
+        start, head, piece, next_record = switch
+        closed.append({"finest_step_deg": record["finest_step_deg"]})   # (passed by the switch)
+        pieces.append(head)
+        record = next_record
+    if record:
+        closed.append(record)
+    pieces.append(tuple(piece))
+    for seg, alpha, tau in pieces[1:]:
+        seg.entry = _entry(levels.machine, levels.path, seg.lo, alpha[0], tau[0])
+    return pieces
 
 
 def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings | None = None,
-            *, compare: bool = True, alpha_ends: tuple[float, float] | None = None,
+            *, compare: bool = True, alpha_ends: tuple[float | None, float | None] | None = None,
             progress=None) -> Resolution:
     """Choose alpha (and tau) along ``toolpath`` on ``machine`` (module docstring).
 
-    ``alpha_ends`` pins alpha (rad) at the first and last row of a one-segment path
+    ``alpha_ends`` pins alpha (rad) at the first and last row of a one-segment path (None: that end free)
     (positioning moves must join the configurations before and after them).
     ``progress(fraction)`` hears how far the work is, after each chunk of samples
     evaluated: a segment's k-th pass over its samples (k = 0, 1, ...; repairs pass
@@ -157,11 +251,12 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     segments, closed = [], []
     levels = _Levels(machine, path, settings, space)
     for lo, hi in toolpath.segments():
-        seg, a_s, t_s = _resolve_thin(levels, lo, hi, alpha_ends, passing(lo, hi), closed)
-        for a, b in store.chunks(lo, hi):
-            alpha[a:b], tau[a:b] = a_s[a - lo:b - lo], t_s[a - lo:b - lo]
-        segments.append(seg)
-        del a_s, t_s
+        for seg, a_s, t_s in _resolve_pieces(levels, lo, hi, alpha_ends, passing, closed, settings.reconfigure):
+            start = seg.lo + (seg.entry is not None)      # (a switch row keeps the state the cut arrives in)
+            for a, b in store.chunks(start, seg.hi):
+                alpha[a:b], tau[a:b] = a_s[a - seg.lo:b - seg.lo], t_s[a - seg.lo:b - seg.lo]
+            segments.append(seg)
+            del a_s, t_s
         store.release()
     poses, actuators, per_sample, failing = _per_sample(machine, path, settings.objective, alpha, tau, hear)
     resolution = Resolution(

@@ -17,6 +17,17 @@ from .settings import ResolutionSettings
 from .smooth import knot_curves
 
 
+@dataclass(frozen=True)
+class Entry:
+    """The configuration a segment starts cutting in after a reconfiguration at its first
+    row, which it shares with the segment before (whose state there the per-sample arrays
+    keep): alpha, tau (rad), the platform pose (6,) and the actuators (7,)."""
+    alpha: float
+    tau: float
+    pose: np.ndarray
+    actuators: np.ndarray
+
+
 @dataclass
 class SegmentKnots:
     """Knots of one cutting segment (samples lo..hi-1) with the grid summary for maps.
@@ -39,6 +50,7 @@ class SegmentKnots:
     alphas: np.ndarray
     failures: int = 0
     died: tuple = ()           # (s0, s1): the knot interval where the DP's reachable set died
+    entry: Entry | None = None  # set where the segment begins with a reconfiguration
 
     @property
     def connected(self) -> bool:
@@ -108,6 +120,11 @@ class Resolution:
     @property
     def feasible(self) -> np.ndarray:
         return self.worst >= 0
+
+    @property
+    def reconfigurations(self) -> list[int]:
+        """Rows (0-based) where the cut stops to change branch (segments that begin there)."""
+        return [seg.lo for seg in self.segments if seg.entry is not None]
 
     @property
     def ok(self) -> bool:

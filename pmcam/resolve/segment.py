@@ -130,11 +130,13 @@ def _evaluate(space: StateSpace, frames: KnotFrames, s_k: np.ndarray, chunk: int
 
 
 def _end_cells(alpha_ends, k: int, m: int) -> dict:
-    """For pinned end angles (rad): the alpha cells (m,) bool that the first and last knot
-    may use, those nearest each angle."""
+    """For pinned end angles (rad; None: that end free): the alpha cells (m,) bool that the
+    first and last knot may use, those nearest each angle."""
     ends = {}
     if alpha_ends is not None:
         for knot, value in ((0, alpha_ends[0]), (k - 1, alpha_ends[1])):
+            if value is None:
+                continue
             cell = int(np.round((wrap_angle(value) + np.pi) / (2 * np.pi) * m)) % m
             keep = np.zeros(m, dtype=bool)
             keep[[(cell - 1) % m, cell, (cell + 1) % m]] = True
@@ -171,7 +173,7 @@ def solve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: 
                   alpha_ends=None, cache: GridCache | None = None,
                   outside: Outside | None = None, quick: bool = False) -> list[SegmentKnots]:
     """Solve samples lo..hi-1 on their knots (with the path parameters ``extra`` added).
-    ``alpha_ends``: pin alpha (rad) at the first and last knot. ``cache``: the grids of
+    ``alpha_ends``: pin alpha (rad) at the first and last knot (None: that end free). ``cache``: the grids of
     an earlier solve of the same segment on the same grid (updated). ``outside``: a finer
     level's window and the coarser level's grids around it. ``quick``: where a knot has
     no feasible state, stop at the nearest states (a finer level follows).
@@ -208,8 +210,9 @@ def solve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: 
             tau = np.where(np.isnan(frames.pinned), tau, frames.pinned)
         if alpha_ends is not None:           # the clamped B-spline passes through its end values
             alpha = alpha.copy()
-            alpha[0] += wrap_angle(alpha_ends[0] - alpha[0])
-            alpha[-1] += wrap_angle(alpha_ends[1] - alpha[-1])
+            for knot, value in ((0, alpha_ends[0]), (-1, alpha_ends[1])):
+                if value is not None:
+                    alpha[knot] += wrap_angle(value - alpha[knot])
         out.append(SegmentKnots(lo, hi, s_k, alpha, tau, summary.best_over_tau, summary, frames, space.alphas,
                                 died=died))
     return out

@@ -55,6 +55,10 @@ class ResolutionSettings:
     # torsion -19.5 to -18 deg); a 1.25 deg grid puts a line inside any band of that
     # width, and each halving costs 4 times the grid evaluations and twice the knots.
     finest_step_deg: float = 1.25
+    # Where a passage is shown closed (the reachable set dies though every knot has a
+    # feasible state), the cut may stop and change branch there (:mod:`pmcam.resolve.
+    # reconfigure`); False refuses instead.
+    reconfigure: bool = True
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:

@@ -14,6 +14,7 @@ The way through the package:
 - :mod:`~pmcam.timing.jerk`: the jerk-limited profile below it (a linear program);
 - :mod:`~pmcam.timing.sampling`: the profile sampled at the output rate, limits checked;
 - :mod:`~pmcam.timing.positioning`: moves from rest, between segments and back;
+- :mod:`~pmcam.timing.reconfigure`: a stop within a cut to change branch (back off, move, come back);
 - :mod:`~pmcam.timing.feed`: where the feed was not held and why;
 - :mod:`~pmcam.timing.results`: settings and result types.
 
@@ -22,9 +23,11 @@ The way through the package:
 
 from __future__ import annotations
 
+import math
 
 from .. import store
 from ..errors import RefusedError
+from ..frames import wrap_angle
 from ..machine import Machine
 from ..resolve import Resolution
 from ..rest import rest_actuators
@@ -32,6 +35,7 @@ from ..toolpath import Toolpath
 from .cutting import time_cut
 from .feed import feed_report, merge_reductions
 from .positioning import check_move, positioning, ruckig_move
+from .reconfigure import reconfiguration
 from .results import MoveReport, Samples, Timed, TimingResult, TimingSettings
 from .stretch import corners, time_path
 
@@ -50,6 +54,7 @@ class _Plan:
         self.cut_time = self.cut_opt = self.at_feed_time = self.max_dev = 0.0
         self.reductions = []
         self.densified = 0
+        self.notices: list[tuple[float, str]] = []     # (seconds from the start, text)
 
     def position(self, start, from_row, end, to_row):
         """A positioning move between configurations (actuators, pose, alpha) at rows
@@ -65,8 +70,28 @@ class _Plan:
             self.warnings.append(f"{label} would leave the workspace in joint space; it follows a path "
                                  "through feasible poses instead")
 
-    def cut(self, toolpath: Toolpath, lo: int, hi: int):
-        timed, dev, added = time_cut(self.machine, toolpath, self.resolution, lo, hi, self.settings)
+    def reconfigure(self, arrive, entry, row: int):
+        """The cut stops at ``row``, backs off, changes branch to ``entry`` and comes back."""
+        label = f"the reconfiguration at row {row + 1}"
+        leave = (entry.actuators, entry.pose, entry.alpha)
+        samples, replaced, optimum = reconfiguration(self.machine, arrive, leave, self.settings,
+                                                     self.resolution.settings, label)
+        self.notices.append((self.elapsed(), f"{label}: the cut stops, the tool backs off "
+                             f"{self.machine.retract:g} {self.machine.length_unit} along its axis, the centre limb "
+                             f"goes from {math.degrees(wrap_angle(arrive[2])):.1f} to "
+                             f"{math.degrees(wrap_angle(entry.alpha)):.1f} deg" + (
+                                 f" and the torsion from {math.degrees(self.resolution.tau[row]):.1f} to "
+                                 f"{math.degrees(entry.tau):.1f} deg" if self.resolution.path.five_axis else "")
+                             + f", and the tool comes back ({samples.t[-1]:.3f} s)"))
+        self.parts.append(samples)
+        self.moves.append(MoveReport("reconfiguration", row, row, float(samples.t[-1]), optimum, replaced))
+
+    def elapsed(self) -> float:
+        """Seconds from the plan's start to the end of the parts so far."""
+        return float(sum(part.t[-1] for part in self.parts))
+
+    def cut(self, toolpath: Toolpath, lo: int, hi: int, entry=None):
+        timed, dev, added = time_cut(self.machine, toolpath, self.resolution, lo, hi, self.settings, entry)
         store.release()
         self.max_dev = max(self.max_dev, dev)
         self.densified += added
@@ -95,9 +120,12 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
     current, current_row = rest, None
     for seg in resolution.segments:
         lo, hi = seg.lo, seg.hi
-        plan.position(current, current_row, plan.at(lo), lo)
+        if seg.entry is None:
+            plan.position(current, current_row, plan.at(lo), lo)
+        else:
+            plan.reconfigure(current, seg.entry, lo)
         if hi - lo >= 2:
-            plan.cut(toolpath, lo, hi)
+            plan.cut(toolpath, lo, hi, seg.entry)
         current, current_row = plan.at(hi - 1), hi - 1
         if progress:
             progress(hi / len(toolpath))
@@ -108,4 +136,5 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
                            f"(tolerance {settings.tolerance:g}) even after densifying the path")
     return TimingResult(samples, plan.moves, float(samples.t[-1]), plan.cut_time, plan.cut_opt,
                         plan.at_feed_time / plan.cut_time if plan.cut_time > 0 else 1.0,
-                        merge_reductions(plan.reductions), plan.max_dev, plan.densified, plan.warnings)
+                        merge_reductions(plan.reductions), plan.max_dev, plan.densified, plan.warnings,
+                        plan.notices)

@@ -83,27 +83,36 @@ class _SplinePoints:
             setattr(self, name, np.concatenate([getattr(self, name), columns[name]])[order])
 
 
-def _initial_points(machine, toolpath, resolution: Resolution, lo, hi, settings) -> _SplinePoints:
+def _initial_points(machine, toolpath, resolution: Resolution, lo, hi, settings, entry) -> _SplinePoints:
     """Samples about r / SPLINE_POINTS_PER_R apart in s (a spline through every sample of
-    a dense piecewise-linear path would reproduce each corner and its noise, and crawl)."""
+    a dense piecewise-linear path would reproduce each corner and its noise, and crawl);
+    the first in the configuration of ``entry`` where given."""
     s_all = resolution.s[lo:hi]
     marks = np.arange(s_all[0], s_all[-1], machine.geometry.r / SPLINE_POINTS_PER_R)
     keep = np.unique(np.concatenate([np.searchsorted(s_all, marks), [len(s_all) - 1]]))
     keep = keep[np.concatenate([[True], np.diff(s_all[keep]) > 1e-12 * max(s_all[-1] - s_all[0], 1e-300)])]
     rows = lo + keep
-    return _SplinePoints(s=s_all[keep], q=resolution.actuators[rows], tcp=toolpath.positions[rows],
-                         poses=resolution.poses[rows], rows=rows.astype(float), feed=slowest_feed(toolpath, lo, hi, keep, settings, machine))
+    q, poses = resolution.actuators[rows], resolution.poses[rows]
+    if entry is not None:
+        q[0], poses[0] = entry.actuators, entry.pose
+    return _SplinePoints(s=s_all[keep], q=q, tcp=toolpath.positions[rows], poses=poses, rows=rows.astype(float),
+                         feed=slowest_feed(toolpath, lo, hi, keep, settings, machine))
 
 
 def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: int, hi: int,
-             settings: TimingSettings) -> tuple[Timed, float, int]:
-    """Time cutting segment lo..hi-1. Wherever the TCP of the actuator spline strays
-    from the programmed path by more than the tolerance, the programmed poses are
-    inserted and the spline fitted again. Returns the timed segment, the largest TCP
-    deviation (length unit) and the number of points inserted."""
+             settings: TimingSettings, entry=None) -> tuple[Timed, float, int]:
+    """Time cutting segment lo..hi-1 (starting in the configuration of ``entry``, a
+    :class:`pmcam.resolve.results.Entry`, where it begins with a reconfiguration).
+    Wherever the TCP of the actuator spline strays from the programmed path by more than
+    the tolerance, the programmed poses are inserted and the spline fitted again.
+    Returns the timed segment, the largest TCP deviation (length unit) and the number of
+    points inserted."""
     path = resolution.path
     s_all = resolution.s[lo:hi]
-    pts = _initial_points(machine, toolpath, resolution, lo, hi, settings)
+    pts = _initial_points(machine, toolpath, resolution, lo, hi, settings, entry)
+    alpha, tau = resolution.alpha[lo:hi], resolution.tau[lo:hi]
+    if entry is not None:                     # (row lo keeps the state the cut before arrives in)
+        alpha, tau = np.concatenate([[entry.alpha], alpha[1:]]), np.concatenate([[entry.tau], tau[1:]])
     added = 0
     dev = 0.0
     for _ in range(DENSIFY_ROUNDS):
@@ -115,8 +124,8 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
         bad = np.flatnonzero(worst > settings.tolerance)
         mid_s = mid_s[bad]
         pos, rot = path.interpolate(mid_s, lo, hi)
-        mid_alpha = np.interp(mid_s, s_all, resolution.alpha[lo:hi])
-        mid_tau = np.interp(mid_s, s_all, resolution.tau[lo:hi])
+        mid_alpha = np.interp(mid_s, s_all, alpha)
+        mid_tau = np.interp(mid_s, s_all, tau)
         mid_poses = path.platform_poses(pos, rot, mid_tau)
         j, frac = bracket(s_all, mid_s)                  # the fractional rows of the midpoints
         pts.insert(s=mid_s, q=inverse_kinematics(machine.geometry, mid_poses, mid_alpha[:, None]).actuators[:, 0],

@@ -90,9 +90,9 @@ def distance(machine: Machine, a: np.ndarray, b: np.ndarray) -> float:
 class _Space:
     """The OMPL setup of one move: state space, validity, motion check."""
 
-    def __init__(self, machine: Machine, start: np.ndarray, goal: np.ndarray):
+    def __init__(self, machine: Machine, start: np.ndarray, goal: np.ndarray, keep=None):
         ob, og, _ = _ompl()
-        self.machine = machine
+        self.machine, self.keep = machine, keep
         self.step = MOTION_STEP_R * machine.geometry.r
         space = ob.CompoundStateSpace()
         position = ob.RealVectorStateSpace(3)
@@ -141,7 +141,8 @@ class _Space:
 
     def valid(self, configs: np.ndarray) -> np.ndarray:
         poses, alphas = poses_of(configs)
-        return evaluate_constraints(self.machine, poses, alphas[:, None]).worst[:, 0] >= 0
+        ok = evaluate_constraints(self.machine, poses, alphas[:, None]).worst[:, 0] >= 0
+        return ok & self.keep(poses) if self.keep is not None else ok
 
     def dense(self, a: np.ndarray, b: np.ndarray, step: float | None = None) -> np.ndarray:
         step = step or self.step
@@ -160,12 +161,13 @@ class _Space:
         gc.collect()
 
 
-def plan_configurations(machine: Machine, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+def plan_configurations(machine: Machine, start: np.ndarray, goal: np.ndarray, keep=None) -> np.ndarray | None:
     """A path of configurations (k, 7) from ``start`` to ``goal`` (each (7,)) whose every
-    state, MOTION_STEP_R * r apart, is valid, given as the simplified path's corners and
+    state, MOTION_STEP_R * r apart, is valid (and passes ``keep``, platform poses (k, 6)
+    to (k,) bool, where given), given as the simplified path's corners and
     points about TIMING_STEP_R * r apart between them; None where OMPL finds no path
     within PLAN_SECONDS."""
-    space = _Space(machine, start, goal)
+    space = _Space(machine, start, goal, keep)
     try:
         if not space.setup.solve(PLAN_SECONDS) or not space.setup.haveExactSolutionPath():
             return None

@@ -14,30 +14,30 @@ unit, rad; poses (6,) platform poses in the base frame.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
 from ..constraints import evaluate_constraints
 from ..errors import RefusedError
-from ..frames import interpolate_pose, poses_to_transforms, transforms_to_poses, wrap_angle
+from ..frames import interpolate_pose, wrap_angle
 from ..kinematics import forward_kinematics, inverse_kinematics
 from ..machine import Machine
-from ..resolve import ResolutionSettings, resolve
-from ..toolpath import Toolpath
+from ..resolve import ResolutionSettings, resolve_poses
 from .results import Samples, Timed, TimingSettings
 from .stretch import time_path
 
-#: Pose-path samples per platform radius r of travel, and knots along it (at most r / 20).
-PATH_SAMPLES_PER_R, PATH_KNOTS = 100, 64
+#: Pose-path samples per platform radius r of travel.
+PATH_SAMPLES_PER_R = 100
 #: A turn of the centre limb alone is sampled every this many degrees.
 TURN_STEP_DEG = 1.0
 #: Via poses tried: (tilt change deg, height change in units of c), tilt kept this far
 #: (deg) inside its limit.
 VIA_OFFSETS = ((0, 0), (10, 0), (20, 0), (0, 0.05), (10, 0.05), (0, -0.05), (-10, 0))
 VIA_TILT_MARGIN_DEG = 2.0
-#: Forward kinematics' round-off on a state at a limit, in normalised margin.
-FK_SLACK = 1e-9
+#: How far an executed sample may pass a limit, in normalised margin: forward kinematics'
+#: round-off and the actuator spline between points on a limit (a state at the torsion
+#: limit passes it by about 1e-8 between points; 1e-6 of 60 deg is 6e-5 deg).
+FK_SLACK = 1e-6
 
 
 def ruckig_move(machine: Machine, start, target, rate: float) -> Samples:
@@ -75,10 +75,11 @@ def ruckig_move(machine: Machine, start, target, rate: float) -> Samples:
     return Samples(t, p, v, a, np.full(len(t), np.nan))
 
 
-def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: int):
+def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: int, keep=None):
     """Forward kinematics at every ``step``-th sample of a positioning move (warm-started
-    along it) and every workspace constraint there. Returns (ok, first failing sample,
-    the constraint that fails there)."""
+    along it) and every workspace constraint there, and ``keep`` (platform poses (k, 6)
+    to (k,) bool) where given. Returns (ok, first failing sample, the constraint that
+    fails there)."""
     g = machine.geometry
     idx = np.unique(np.append(np.arange(0, len(samples.t), step), len(samples.t) - 1))
     guess = np.asarray(start_pose, dtype=float)
@@ -95,6 +96,8 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
         if result.worst[0, 0] < -FK_SLACK:
             v = result.violations(0, 0)
             return False, int(i), v[0]["constraint"] if v else "?"
+        if keep is not None and not keep(fk.poses)[0]:
+            return False, int(i), "retract plane"
     return True, None, None
 
 
@@ -116,7 +119,7 @@ def _pose_line(machine: Machine, a, b, long_way: bool):
     return np.column_stack([a[:3] + u * (b[:3] - a[:3]), phi, a[4] + u[:, 0] * (b[4] - a[4]), tau - phi]), distance
 
 
-def _timed_move(machine: Machine, s, q, settings: TimingSettings) -> Timed:
+def timed_move(machine: Machine, s, q, settings: TimingSettings) -> Timed:
     """A positioning path (path parameter s (k,), actuators q (k, 7)) timed rest to rest
     without a feed; its samples cut no row (NaN)."""
     n = len(s)
@@ -126,23 +129,18 @@ def _timed_move(machine: Machine, s, q, settings: TimingSettings) -> Timed:
 
 
 def pose_path_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
-                   resolution_settings: ResolutionSettings, long_way: bool = False, pinned: bool = True
-                   ) -> Timed | None:
+                   resolution_settings: ResolutionSettings, long_way: bool = False) -> Timed | None:
     """A positioning move along a straight path in tilt-and-torsion coordinates
     (:func:`_pose_line`), so the platform sweeps around its cone instead of passing
     through the level pose as the rotation's geodesic may; its centre-limb angle is
-    resolved like a toolpath, pinned to the configurations at both ends. None where no
-    feasible choice exists."""
+    resolved like a toolpath, pinned to the configurations at the ends (an end alpha of
+    None leaves that end free). None where no feasible choice exists."""
     a, b = np.asarray(start_pose, dtype=float), np.asarray(end_pose, dtype=float)
     poses, distance = _pose_line(machine, a, b, long_way)
-    tools = machine.platform_to_tool_poses(poses_to_transforms(poses))
-    path = Toolpath.of_tool_frames("positioning move", tools[:, :3, 3], transforms_to_poses(tools)[:, 3:])
-    # enough knots that alpha can travel between its pinned ends through feasible cells
-    fine = replace(resolution_settings, knot_spacing=min(machine.geometry.r / 20, max(distance, 1e-9) / PATH_KNOTS))
-    res = resolve(machine, path, fine, compare=False, alpha_ends=(start_alpha, end_alpha) if pinned else None)
+    res = resolve_poses(machine, poses, distance, resolution_settings, (start_alpha, end_alpha))
     if not res.ok:
         return None
-    timed = _timed_move(machine, res.s, res.actuators, settings)
+    timed = timed_move(machine, res.s, res.actuators, settings)
     timed.alpha_ends = (float(res.alpha[0]), float(res.alpha[-1]))
     return timed
 
@@ -163,40 +161,43 @@ def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, setti
         q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
         rho = float(np.hypot(q[0, 5] - q[-1, 5], q[0, 6] - q[-1, 6])) or 1.0
         s = np.abs(alphas - alpha_from) * max(rho, machine.geometry.r)
-        return _timed_move(machine, s, q, settings)
+        return timed_move(machine, s, q, settings)
     return None
 
 
-def ompl_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings
-              ) -> Timed | None:
+def ompl_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
+              keep=None) -> Timed | None:
     """A positioning move planned in configuration space by OMPL
-    (:mod:`pmcam.timing.planner`) and timed as a path without a feed; None where no path
-    is found."""
+    (:mod:`pmcam.timing.planner`; ``keep`` a further validity test of platform poses) and
+    timed as a path without a feed; None where no path is found."""
     from .planner import configuration, distance, plan_configurations, poses_of
-    configs = plan_configurations(machine, configuration(start_pose, start_alpha), configuration(end_pose, end_alpha))
+    configs = plan_configurations(machine, configuration(start_pose, start_alpha), configuration(end_pose, end_alpha),
+                                  keep)
     if configs is None:
         return None
     steps = np.array([distance(machine, a, b) for a, b in zip(configs[:-1], configs[1:])])
-    keep = np.concatenate([[True], steps > 1e-12])
-    configs, s = configs[keep], np.concatenate([[0.0], np.cumsum(steps[keep[1:]])])
+    moving = np.concatenate([[True], steps > 1e-12])
+    configs, s = configs[moving], np.concatenate([[0.0], np.cumsum(steps[moving[1:]])])
     poses, alphas = poses_of(configs)
     q = inverse_kinematics(machine.geometry, poses, alphas[:, None]).actuators[:, 0]
-    return _timed_move(machine, s, q, settings)
+    return timed_move(machine, s, q, settings)
 
 
 def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, target_pose, target_alpha,
-                settings: TimingSettings, resolution_settings: ResolutionSettings, label="a positioning move"):
+                settings: TimingSettings, resolution_settings: ResolutionSettings, label="a positioning move",
+                keep=None):
     """The positioning move between two configurations (actuators (7,), poses (6,),
     alpha): its samples, whether it was replaced by a path through feasible poses, and
-    its velocity- and acceleration-limited duration (s)."""
+    its velocity- and acceleration-limited duration (s). ``keep``: platform poses (k, 6)
+    to (k,) bool, a further test every sample must pass (a retract plane)."""
     move = ruckig_move(machine, start_q, target_q, settings.rate)
     step = max(1, int(round(settings.check_step * settings.rate)))
 
     def valid(samples):              # the executed move, by forward kinematics, not the plan
-        return check_move(machine, samples, start_pose, target_pose, step)[0]
+        return check_move(machine, samples, start_pose, target_pose, step, keep)[0]
     if np.allclose(start_q, target_q) or valid(move):
         return move, False, float(move.t[-1])
-    planned = ompl_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings)
+    planned = ompl_move(machine, start_pose, start_alpha, target_pose, target_alpha, settings, keep)
     if planned is not None and valid(planned.samples):
         return planned.samples, True, planned.optimum
     for long_way in (False, True):
@@ -237,7 +238,7 @@ def _legs(machine, stops, settings, resolution_settings) -> list | None:
     for p, q in zip(stops[:-1], stops[1:]):
         leg = None
         for long_way in (False, True):
-            leg = pose_path_move(machine, p, 0.0, q, 0.0, settings, resolution_settings, long_way, pinned=False)
+            leg = pose_path_move(machine, p, None, q, None, settings, resolution_settings, long_way)
             if leg is not None:
                 break
         if leg is None:

@@ -64,7 +64,7 @@ class Samples:
 
 @dataclass
 class MoveReport:
-    kind: str                 # "cut" or "positioning"
+    kind: str                 # "cut", "positioning" or "reconfiguration"
     first_row: int | None     # 0-based rows; None for the rest configuration
     last_row: int | None
     duration: float
@@ -103,3 +103,4 @@ class TimingResult:
     max_tcp_deviation: float
     densified: int = 0                    # samples inserted to keep the TCP on the path
     warnings: list = field(default_factory=list)
+    notices: list = field(default_factory=list)    # (seconds from the start, text): what the plan did

@@ -146,3 +146,21 @@ def test_plan_reports_its_stages_as_they_begin(tmp_path):
         outcome = run_plan(SAMPLES / name, PlanOptions(log=str(tmp_path / "out.mcap")),
                            lambda stage, fraction: seen.append(stage) if fraction == 0 else None)
         assert (seen, outcome.status) == (stages, status)
+
+
+def test_no_reconfigure_refuses_where_the_branch_must_change(tmp_path, monkeypatch):
+    """reconfigure_6axis.csv plans only by stopping to change branch: with
+    --no-reconfigure it is refused (exit 1, no log) naming the rows and the option."""
+    monkeypatch.chdir(tmp_path)
+    result = run("plan", SAMPLES / "reconfigure_6axis.csv", "--no-reconfigure")
+    assert result.exit_code == 1
+    assert ("no continuous choice of the centre-limb angle passes rows 44-46 (lines 46-48), where the reachable "
+            "set dies, though every row there is feasible on its own (--no-reconfigure: the cut may not stop "
+            "there to change branch); nothing was planned") in result.output
+    assert not list(tmp_path.glob("*.mcap"))
+
+
+@pytest.mark.parametrize("value", ["0", "-0.01", "x"])
+def test_retract_must_be_a_positive_length(value):
+    result = run("plan", SAMPLES / "reconfigure_6axis.csv", "--retract", value)
+    assert result.exit_code == 2 and "--retract" in result.output
