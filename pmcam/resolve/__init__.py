@@ -145,7 +145,6 @@ BACK_OFF_POINTS_PER_R = 100
 SWITCH_TRIES = 8
 
 
-
 def resolve_poses(machine: Machine, poses: np.ndarray, distance: float, settings: ResolutionSettings,
                   alpha_ends=None) -> Resolution:
     """alpha resolved along platform poses (k, 6), their tool frames taken as a six-axis
