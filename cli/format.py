@@ -32,7 +32,9 @@ def format_timing(t: dict, unit: str) -> list[str]:
     lines = [f"cycle time {t['cycle_time']:.3f} s: cutting {t['cutting_time']:.3f} s "
              f"(velocity- and acceleration-limited optimum {t['cutting_time_optimum']:.3f} s, "
              f"jerk limiting +{100 * t['jerk_overhead']:.1f} %), {t['feed_share']:.0%} of cutting time "
-             f"at the commanded feed; largest TCP deviation {t['max_tcp_deviation']:.2g} {unit}"]
+             f"at the commanded feed; largest TCP deviation {t['max_tcp_deviation']:.2g} {unit}, "
+             f"tool axis {t['max_axis_deviation_deg']:.2g} deg; {t['blends']} corner(s) blended, "
+             f"{t['stops']} stop(s) at corners"]
     reds = t["feed_reductions"]
     if reds:
         lines.append(f"feed reduced in {len(reds)} row range(s)" + (", the first 8:" if len(reds) > 8 else ":")

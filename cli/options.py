@@ -67,6 +67,9 @@ def timing_options(f):
                      help="Feed, length units per minute (default: the file's feed column, else the machine's).")(f)
     f = click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=default(T, "tolerance"),
                      show_default=True, help="Largest TCP deviation from the programmed path, length unit.")(f)
+    f = click.option("--angle-tolerance", type=click.FloatRange(min=0, min_open=True, max=90),
+                     default=default(T, "angle_tolerance"), show_default=True,
+                     help="Largest tool-axis deviation from the programmed path, deg.")(f)
     f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
                      show_default=True, help="Output samples per second.")(f)
     f = click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=default(L, "log_rate"),
@@ -100,6 +103,7 @@ def plan_options_from(kw: dict, **outputs):
     from pmcam.plan import PlanOptions
     from pmcam.timing import TimingSettings
     resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
-    timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"), rate=kw.pop("rate"))
+    timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"),
+                            angle_tolerance=kw.pop("angle_tolerance"), rate=kw.pop("rate"))
     return PlanOptions(inputs=inputs_from(kw), resolution=resolution, timing=timing,
                        logging=LogSettings(log_rate=kw.pop("log_rate")), **outputs)

@@ -191,6 +191,8 @@ def timing_report(timing) -> dict:
         "cutting_time_optimum": _num(timing.cutting_optimum),
         "jerk_overhead": _num(timing.cutting_time / timing.cutting_optimum - 1.0) if timing.cutting_optimum > 0 else 0.0,
         "feed_share": _num(timing.feed_share), "max_tcp_deviation": _num(timing.max_tcp_deviation, 9),
+        "max_axis_deviation_deg": _num(timing.max_axis_deviation, 6),
+        "blends": int(timing.blends), "stops": int(timing.stops),
         "samples": int(len(timing.samples.t)),
         "reconfiguration_time": _num(sum(mv.duration for mv in timing.moves if mv.kind == "reconfiguration")),
         "moves": [{"kind": mv.kind, "from_row": None if mv.first_row is None else mv.first_row + 1,

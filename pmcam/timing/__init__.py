@@ -8,8 +8,9 @@ minute (the CAM convention) and converted to per second inside.
 The way through the package:
 
 - :mod:`~pmcam.timing.cutting`: a cutting segment's actuator spline, densified where the
-  TCP strays from the path, with its feed;
-- :mod:`~pmcam.timing.stretch`: a path timed from rest to rest, stopping at corners;
+  TCP or the tool axis strays from the path, with its feed;
+- :mod:`~pmcam.timing.blend`: its corners rounded within the tolerances, or stops;
+- :mod:`~pmcam.timing.stretch`: a path timed from rest to rest between its stops;
 - :mod:`~pmcam.timing.topp`: TOPP-RA's velocity- and acceleration-limited optimum;
 - :mod:`~pmcam.timing.jerk`: the jerk-limited profile below it (a linear program);
 - :mod:`~pmcam.timing.sampling`: the profile sampled at the output rate, limits checked;
@@ -51,9 +52,9 @@ class _Plan:
         self.parts: list[Samples] = []
         self.moves: list[MoveReport] = []
         self.warnings: list[str] = []
-        self.cut_time = self.cut_opt = self.at_feed_time = self.max_dev = 0.0
+        self.cut_time = self.cut_opt = self.at_feed_time = self.max_dev = self.max_ang = 0.0
         self.reductions = []
-        self.densified = 0
+        self.densified = self.blends = self.stops = 0
         self.notices: list[tuple[float, str]] = []     # (seconds from the start, text)
 
     def position(self, start, from_row, end, to_row):
@@ -91,10 +92,14 @@ class _Plan:
         return float(sum(part.t[-1] for part in self.parts))
 
     def cut(self, toolpath: Toolpath, lo: int, hi: int, entry=None):
-        timed, dev, added = time_cut(self.machine, toolpath, self.resolution, lo, hi, self.settings, entry)
+        cut = time_cut(self.machine, toolpath, self.resolution, lo, hi, self.settings, entry)
         store.release()
-        self.max_dev = max(self.max_dev, dev)
-        self.densified += added
+        timed = cut.timed
+        self.max_dev = max(self.max_dev, cut.tcp_deviation)
+        self.max_ang = max(self.max_ang, cut.axis_deviation)
+        self.densified += cut.inserted
+        self.blends += cut.blends
+        self.stops += cut.stops
         self.parts.append(timed.samples)
         self.cut_time += timed.duration
         self.cut_opt += timed.optimum
@@ -134,7 +139,11 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
     if plan.max_dev > settings.tolerance:
         raise RefusedError(f"the TCP leaves the programmed path by {plan.max_dev:.3g} "
                            f"(tolerance {settings.tolerance:g}) even after densifying the path")
+    if plan.max_ang > settings.angle_tolerance:
+        raise RefusedError(f"the tool axis leaves the programmed one by {plan.max_ang:.3g} deg "
+                           f"(--angle-tolerance {settings.angle_tolerance:g}) even after densifying the path")
     return TimingResult(samples, plan.moves, float(samples.t[-1]), plan.cut_time, plan.cut_opt,
                         plan.at_feed_time / plan.cut_time if plan.cut_time > 0 else 1.0,
-                        merge_reductions(plan.reductions), plan.max_dev, plan.densified, plan.warnings,
-                        plan.notices)
+                        merge_reductions(plan.reductions), plan.max_dev, densified=plan.densified,
+                        warnings=plan.warnings, notices=plan.notices, max_axis_deviation=plan.max_ang,
+                        blends=plan.blends, stops=plan.stops)

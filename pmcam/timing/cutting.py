@@ -1,5 +1,13 @@
-"""Cutting segments: the actuator spline through a subset of the samples, densified
-where the TCP it produces strays from the programmed path, timed with the feed.
+"""Cutting segments: the actuator spline through a subset of the samples, its corners
+blended (:mod:`pmcam.timing.blend`), densified where the TCP or the tool axis strays
+from the programmed path, timed with the feed.
+
+Spline points: rows about r / SPLINE_POINTS_PER_R apart in s (a spline through every
+sample of a dense piecewise-linear path would reproduce each corner and its noise, and
+crawl), none inside a corner's window, points on its legs graded towards it, and the
+programmed poses inserted where the spline strays. Each interval between spline points
+is measured by forward kinematics (more often in and near windows), and the TCP arc
+length the feed limits is the measured one (a blend is not the polyline's length).
 
 Units: the machine length unit; feeds per second here (per minute in files and
 settings); rows 0-based; n samples of the segment, k spline points.
@@ -9,6 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+
+from scipy.interpolate import CubicSpline
+
 from .. import store
 from ..frames import poses_to_transforms
 from ..kinematics import forward_kinematics, inverse_kinematics
@@ -16,12 +28,16 @@ from ..machine import Machine
 from ..resolve import Resolution, bracket
 from ..toolpath import Toolpath
 from .results import Timed, TimingSettings
-from .stretch import pieces_at_corners, time_path
+from .blend import (BLEND_ROUNDS, corner_rows, graded_points, inside_windows, polyline_deviation,
+                    window_half_lengths)
+from .stretch import pieces_between, time_path
 
 #: Spline points about r / SPLINE_POINTS_PER_R apart in s.
 SPLINE_POINTS_PER_R = 50
-#: Rounds of inserting programmed poses where the TCP strays beyond the tolerance.
+#: Rounds of inserting programmed poses where the spline strays beyond the tolerances.
 DENSIFY_ROUNDS = 8
+#: Check points per interval in a window, within GRADED_REACH half-lengths of one, elsewhere 1.
+WINDOW_CHECKS, GRADED_CHECKS, GRADED_REACH = 16, 2, 4.0
 
 
 def feed_per_second(toolpath: Toolpath, lo: int, hi: int, settings: TimingSettings, machine: Machine) -> np.ndarray:
@@ -35,36 +51,16 @@ def feed_per_second(toolpath: Toolpath, lo: int, hi: int, settings: TimingSettin
     return feed / 60.0
 
 
-def slowest_feed(toolpath, lo, hi, keep, settings, machine) -> np.ndarray:
-    """(len(keep),) feed (length units per second) of each interval between kept samples
-    (rows lo + keep): the slowest commanded since the previous kept sample. A chunk of
-    rows at a time."""
-    starts = np.concatenate([[0], keep[:-1] + 1])       # intervals tile 0..keep[-1] = hi - lo - 1
-    out = np.full(len(keep), np.inf)
-    for a, b in store.chunks(lo, hi):
-        first = np.searchsorted(keep, a - lo)            # intervals ending at or after row a
-        last = np.searchsorted(starts, b - lo)           # intervals starting before row b
-        clipped = np.maximum(starts[first:last], a - lo) - (a - lo)
-        feed = feed_per_second(toolpath, a, b, settings, machine)
-        out[first:last] = np.minimum(out[first:last], np.minimum.reduceat(feed, clipped))
-    return out
-
-
-def tcp_deviation(machine: Machine, s, q, programmed_mid, poses):
-    """Largest distance between the TCP that the actuator spline produces halfway between
-    consecutive spline points (forward kinematics) and the programmed TCP there
-    (programmed_mid (k - 1, 3), workpiece frame); and each midpoint's (k - 1,)."""
-    import toppra as ta
-    if len(s) < 2:
-        return 0.0, np.zeros(0)
-    # the actuator splines that time_path follows: one per stretch between corners
-    q_mid = np.concatenate([ta.SplineInterpolator(s[a:b] - s[a], q[a:b])((s[a:b - 1] + s[a + 1:b]) / 2 - s[a])
-                            for a, b in pieces_at_corners(s, q)])
-    fk = forward_kinematics(machine.geometry, q_mid, poses[:-1])   # warm start: the point before
-    tcp_mid = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))[:, :3, 3]
-    worst = np.linalg.norm(tcp_mid - programmed_mid, axis=1)
-    worst[~fk.converged] = np.inf
-    return float(worst.max()), worst
+@dataclass
+class CutTiming:
+    """A timed cutting segment, with the largest TCP deviation (length unit) and tool-axis
+    deviation (deg) measured, the points inserted, the corners blended and the stops."""
+    timed: Timed
+    tcp_deviation: float
+    axis_deviation: float
+    inserted: int
+    blends: int
+    stops: int
 
 
 class _SplinePoints:
@@ -77,61 +73,197 @@ class _SplinePoints:
         for name in self.NAMES:
             setattr(self, name, columns[name])
 
-    def insert(self, **columns):
-        order = np.argsort(np.concatenate([self.s, columns["s"]]), kind="stable")
-        for name in self.NAMES:
-            setattr(self, name, np.concatenate([getattr(self, name), columns[name]])[order])
+
+def interval_feed(feed_rows, frac) -> np.ndarray:
+    """(k,) feed of the interval ending at each spline point, at fractional rows frac (k,)
+    of a segment whose rows have the feeds feed_rows (n,): the slowest commanded on the
+    rows it crosses (a row's feed is that of the move ending there); the first point's,
+    its row's."""
+    out = np.full(len(frac), feed_rows[0])
+    if len(frac) < 2:
+        return out
+    first = np.minimum(np.floor(frac[:-1]).astype(int) + 1, len(feed_rows) - 1)
+    last = np.maximum(np.ceil(frac[1:] - 1e-9).astype(int), first)
+    out[1:] = np.minimum(np.minimum.reduceat(feed_rows, first)[:len(first)], feed_rows[last])
+    return out
 
 
-def _initial_points(machine, toolpath, resolution: Resolution, lo, hi, settings, entry) -> _SplinePoints:
-    """Samples about r / SPLINE_POINTS_PER_R apart in s (a spline through every sample of
-    a dense piecewise-linear path would reproduce each corner and its noise, and crawl);
-    the first in the configuration of ``entry`` where given."""
-    s_all = resolution.s[lo:hi]
-    marks = np.arange(s_all[0], s_all[-1], machine.geometry.r / SPLINE_POINTS_PER_R)
-    keep = np.unique(np.concatenate([np.searchsorted(s_all, marks), [len(s_all) - 1]]))
-    keep = keep[np.concatenate([[True], np.diff(s_all[keep]) > 1e-12 * max(s_all[-1] - s_all[0], 1e-300)])]
-    rows = lo + keep
-    q, poses = resolution.actuators[rows], resolution.poses[rows]
-    if entry is not None:
-        q[0], poses[0] = entry.actuators, entry.pose
-    return _SplinePoints(s=s_all[keep], q=q, tcp=toolpath.positions[rows], poses=poses, rows=rows.astype(float),
-                         feed=slowest_feed(toolpath, lo, hi, keep, settings, machine))
+class _Axes:
+    """The programmed tool axes (rows, 3) of a path's tool frames, sliced like a row array."""
+
+    def __init__(self, rotations):
+        self.rotations = rotations
+
+    def __getitem__(self, rows):
+        return np.asarray(self.rotations[rows])[..., 2]
+
+
+class _Cut:
+    """A cutting segment (rows lo..hi-1): its path parameters, resolved states and
+    feed, and the actuator spline points built from them (module docstring)."""
+
+    def __init__(self, machine: Machine, toolpath: Toolpath, resolution: Resolution, lo, hi,
+                 settings: TimingSettings, entry):
+        self.machine, self.resolution, self.lo, self.hi, self.settings = machine, resolution, lo, hi, settings
+        self.path, self.entry = resolution.path, entry
+        self.s_all = np.asarray(resolution.s[lo:hi])
+        self.alpha, self.tau = np.array(resolution.alpha[lo:hi]), np.array(resolution.tau[lo:hi])   # copies
+        if entry is not None:                 # (row lo keeps the state the cut before arrives in)
+            self.alpha[0], self.tau[0] = entry.alpha, entry.tau
+        self.feed_rows = feed_per_second(toolpath, lo, hi, settings, machine)
+        self.spacing = machine.geometry.r / SPLINE_POINTS_PER_R
+        marks = np.arange(self.s_all[0], self.s_all[-1], self.spacing)
+        self.mark_rows = np.unique(np.concatenate([np.searchsorted(self.s_all, marks), [hi - lo - 1]]))
+        self.axes = _Axes(self.path.rotations)
+
+    def states(self, s_query):
+        """Actuators (k, 7), platform poses (k, 6) and TCP positions (k, 3) on the
+        programmed path at path parameters s_query (k,) (alpha and torsion interpolated)."""
+        pos, rot = self.path.interpolate(s_query, self.lo, self.hi)
+        poses = self.path.platform_poses(pos, rot, np.interp(s_query, self.s_all, self.tau))
+        q = inverse_kinematics(self.machine.geometry, poses, np.interp(s_query, self.s_all, self.alpha)[:, None])
+        return q.actuators[:, 0], poses, pos
+
+    def points(self, s_corner, half, stop_rows, extra) -> tuple[_SplinePoints, np.ndarray]:
+        """The spline points: the rows at the regular marks, the stop rows and both ends,
+        outside the windows (s_corner - half, s_corner + half); the graded points on the
+        windows' legs and the ``extra`` path parameters (densified) on the programmed path.
+        Returns them and the indices of the stops among them."""
+        lo, s_all = self.lo, self.s_all
+        rows = np.unique(np.concatenate([[0], self.mark_rows, stop_rows - lo]))
+        rows = rows[~inside_windows(s_all[rows], s_corner, half)]
+        s_between = np.concatenate([graded_points(s_corner, half, (s_all[0], s_all[-1]), self.spacing), extra])
+        s_between = s_between[~inside_windows(s_between, s_corner, half)]
+        # a point between rows that falls on a row point is that row point
+        j = np.clip(np.searchsorted(s_all[rows], s_between), 0, len(rows) - 1)
+        close = np.minimum(np.abs(s_all[rows][j] - s_between), np.abs(s_all[rows][np.maximum(j - 1, 0)] - s_between))
+        s_between = np.unique(s_between[close > 1e-9 * self.spacing])
+        q_b, poses_b, tcp_b = self.states(s_between)
+        q_r, poses_r = np.asarray(self.resolution.actuators[lo + rows]), np.asarray(self.resolution.poses[lo + rows])
+        if self.entry is not None:
+            q_r[0], poses_r[0] = self.entry.actuators, self.entry.pose
+        jb, fb = bracket(s_all, s_between)
+        s_pts = np.concatenate([s_all[rows], s_between])
+        order = np.argsort(s_pts, kind="stable")
+        frac = np.concatenate([rows.astype(float), jb + fb])[order]
+        pts = _SplinePoints(s=s_pts[order], q=np.concatenate([q_r, q_b])[order],
+                            tcp=np.concatenate([np.asarray(self.path.positions[lo + rows]), tcp_b])[order],
+                            poses=np.concatenate([poses_r, poses_b])[order], rows=lo + frac,
+                            feed=interval_feed(self.feed_rows, frac))
+        stops = np.flatnonzero(np.isin(pts.rows, stop_rows.astype(float)))
+        return pts, stops
+
+    def measure(self, pts: _SplinePoints, stops, s_corner, half):
+        """Check points between the spline points (WINDOW_CHECKS per window, GRADED_CHECKS
+        near one, else one), the TCP (k,) and tool axis the spline gives there (forward
+        kinematics) and their deviations from the programmed polyline. Returns the check
+        points' path parameters, interval indices, TCPs and deviations (TCP, axis deg)."""
+        s = pts.s
+        mid = (s[:-1] + s[1:]) / 2
+        near = np.ones(len(mid), dtype=int)
+        if len(s_corner):
+            k = np.clip(np.searchsorted(s_corner, mid), 0, len(s_corner) - 1)
+            kk = np.where(np.abs(mid - s_corner[np.maximum(k - 1, 0)]) < np.abs(mid - s_corner[k]), np.maximum(k - 1, 0), k)
+            reach = np.abs(mid - s_corner[kk])
+            near = np.where(reach < half[kk], WINDOW_CHECKS, np.where(reach < GRADED_REACH * half[kk], GRADED_CHECKS, 1))
+        interval = np.repeat(np.arange(len(mid)), near)
+        offset = np.arange(len(interval)) - np.repeat(np.cumsum(near) - near, near)
+        share = (offset + 0.5) / near[interval]
+        s_chk = s[interval] + share * (s[interval + 1] - s[interval])
+        q_chk = np.empty((len(s_chk), 7))
+        for a, b in pieces_between(len(s), stops):
+            inside = (interval >= a) & (interval < b - 1)
+            q_chk[inside] = CubicSpline(s[a:b], pts.q[a:b])(s_chk[inside])
+        fk = forward_kinematics(self.machine.geometry, q_chk, pts.poses[interval])
+        tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
+        tcp, axis = tool[:, :3, 3], tool[:, :3, 2]
+        rows = pts.rows[interval] + share * (pts.rows[interval + 1] - pts.rows[interval])
+        dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, rows, tcp, axis)
+        dev[~fk.converged] = np.inf
+        return s_chk, interval, tcp, dev, ang
+
+
+    def sampled_deviation(self, samples, s_corner, half) -> tuple[float, float]:
+        """The largest TCP and tool-axis deviations of the output samples inside the windows
+        (forward kinematics at every one; elsewhere the spline follows the programmed
+        poses it was measured against), a chunk of samples at a time."""
+        if len(s_corner) == 0:
+            return 0.0, 0.0
+        local = np.arange(len(self.s_all), dtype=float)
+        span_lo = self.lo + np.interp(s_corner - half, self.s_all, local)
+        span_hi = self.lo + np.interp(s_corner + half, self.s_all, local)
+        worst = [0.0, 0.0]
+        for a, b in store.chunks(0, len(samples.t)):
+            row = np.asarray(samples.row[a:b])
+            k = np.searchsorted(span_lo, row, side="right") - 1
+            inside = np.flatnonzero((k >= 0) & (row <= span_hi[np.maximum(k, 0)]))
+            if inside.size == 0:
+                continue
+            guess = np.asarray(self.resolution.poses[np.floor(row[inside]).astype(int)])
+            fk = forward_kinematics(self.machine.geometry, np.asarray(samples.position[a:b])[inside], guess)
+            tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
+            dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, row[inside],
+                                          tool[:, :3, 3], tool[:, :3, 2])
+            dev[~fk.converged] = np.inf
+            worst = [max(worst[0], float(dev.max())), max(worst[1], float(ang.max()))]
+        return worst[0], worst[1]
+
+
+def _arc_length(pts: _SplinePoints, interval, tcp) -> np.ndarray:
+    """(k,) TCP arc length at the spline points, through the measured check points."""
+    chain = np.concatenate([pts.tcp, tcp])
+    order = np.lexsort((np.concatenate([np.zeros(len(pts.s)), np.ones(len(interval))]),
+                        np.concatenate([np.arange(len(pts.s)), interval])))
+    steps = np.linalg.norm(np.diff(chain[order], axis=0), axis=1)
+    at = np.flatnonzero(order < len(pts.s))             # where the spline points sit in the chain
+    return np.concatenate([[0.0], np.cumsum(steps)])[at]
 
 
 def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: int, hi: int,
-             settings: TimingSettings, entry=None) -> tuple[Timed, float, int]:
+             settings: TimingSettings, entry=None) -> CutTiming:
     """Time cutting segment lo..hi-1 (starting in the configuration of ``entry``, a
     :class:`pmcam.resolve.results.Entry`, where it begins with a reconfiguration).
-    Wherever the TCP of the actuator spline strays from the programmed path by more than
-    the tolerance, the programmed poses are inserted and the spline fitted again.
-    Returns the timed segment, the largest TCP deviation (length unit) and the number of
-    points inserted."""
-    path = resolution.path
-    s_all = resolution.s[lo:hi]
-    pts = _initial_points(machine, toolpath, resolution, lo, hi, settings, entry)
-    alpha, tau = resolution.alpha[lo:hi], resolution.tau[lo:hi]
-    if entry is not None:                     # (row lo keeps the state the cut before arrives in)
-        alpha, tau = np.concatenate([[entry.alpha], alpha[1:]]), np.concatenate([[entry.tau], tau[1:]])
-    added = 0
-    dev = 0.0
-    for _ in range(DENSIFY_ROUNDS):
-        mid_s = (pts.s[:-1] + pts.s[1:]) / 2
-        programmed, _ = path.interpolate(mid_s, lo, hi)
-        dev, worst = tcp_deviation(machine, pts.s, pts.q, programmed, pts.poses)
-        if dev <= settings.tolerance:
+
+    Corners are blended (:mod:`pmcam.timing.blend`): a window that breaks the TCP or the
+    angle tolerance is halved, down to the smallest worth blending, then the machine stops there.
+    Elsewhere, wherever the spline strays beyond the tolerances, the programmed pose is
+    inserted."""
+    cut = _Cut(machine, toolpath, resolution, lo, hi, settings, entry)
+    s_all = cut.s_all
+    rows_c, turns = corner_rows(resolution.actuators, lo, hi)
+    s_c = s_all[rows_c - lo]
+    half, floor = window_half_lengths(s_c, turns, (s_all[0], s_all[-1]), settings.tolerance,
+                                      settings.angle_tolerance, machine.geometry.r, cut.spacing)
+    extra = np.zeros(0)
+    tol, ang_tol = settings.tolerance, settings.angle_tolerance
+    for _ in range(BLEND_ROUNDS + DENSIFY_ROUNDS):
+        blend = half > 0
+        pts, stops = cut.points(s_c[blend], half[blend], rows_c[~blend], extra)
+        s_chk, interval, tcp, dev, ang = cut.measure(pts, stops, s_c[blend], half[blend])
+        bad = (dev > tol) | (ang > ang_tol)
+        if not bad.any():
             break
-        bad = np.flatnonzero(worst > settings.tolerance)
-        mid_s = mid_s[bad]
-        pos, rot = path.interpolate(mid_s, lo, hi)
-        mid_alpha = np.interp(mid_s, s_all, alpha)
-        mid_tau = np.interp(mid_s, s_all, tau)
-        mid_poses = path.platform_poses(pos, rot, mid_tau)
-        j, frac = bracket(s_all, mid_s)                  # the fractional rows of the midpoints
-        pts.insert(s=mid_s, q=inverse_kinematics(machine.geometry, mid_poses, mid_alpha[:, None]).actuators[:, 0],
-                   tcp=pos, poses=mid_poses, rows=lo + (j + frac),
-                   feed=pts.feed[bad + 1])
-        added += len(bad)
-    sigma = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts.tcp, axis=0), axis=1))])
-    timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings)
-    return timed, dev, added
+        # a bad check point near a window halves it (a blend that fails at its floor
+        # becomes a stop); elsewhere the programmed pose is inserted where it is worst
+        k = np.clip(np.searchsorted(s_c, s_chk[bad]), 0, max(len(s_c) - 1, 0))
+        owner = np.full(bad.sum(), -1)
+        for kk in (k, np.maximum(k - 1, 0)) if len(s_c) else ():
+            hit = (half[kk] > 0) & (np.abs(s_chk[bad] - s_c[kk]) < GRADED_REACH * half[kk])
+            owner = np.where((owner < 0) & hit, kk, owner)
+        shrink = np.unique(owner[owner >= 0])
+        half[shrink] /= 2
+        half[shrink[half[shrink] < floor[shrink]]] = 0.0
+        lone = np.flatnonzero(bad)[owner < 0]
+        if lone.size:
+            worst = {}
+            score = np.maximum(dev[lone] / tol, ang[lone] / ang_tol)
+            for i, sc in zip(lone, score):
+                if sc > worst.get(interval[i], (0.0, 0))[0]:
+                    worst[interval[i]] = (sc, i)
+            extra = np.concatenate([extra, s_chk[[i for _, i in worst.values()]]])
+    sigma = _arc_length(pts, interval, tcp)
+    timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings, stops=stops)
+    blend = half > 0
+    dev_out, ang_out = cut.sampled_deviation(timed.samples, s_c[blend], half[blend])
+    return CutTiming(timed, max(float(dev.max(initial=0.0)), dev_out), max(float(ang.max(initial=0.0)), ang_out),
+                     len(extra), int(np.count_nonzero(blend)), len(stops))

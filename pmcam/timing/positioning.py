@@ -24,7 +24,7 @@ from ..kinematics import forward_kinematics, inverse_kinematics
 from ..machine import Machine
 from ..resolve import ResolutionSettings, resolve_poses
 from .results import Samples, Timed, TimingSettings
-from .stretch import time_path
+from .stretch import ruckig_move, time_path
 
 #: Pose-path samples per platform radius r of travel.
 PATH_SAMPLES_PER_R = 100
@@ -38,41 +38,6 @@ VIA_TILT_MARGIN_DEG = 2.0
 #: round-off and the actuator spline between points on a limit (a state at the torsion
 #: limit passes it by about 1e-8 between points; 1e-6 of 60 deg is 6e-5 deg).
 FK_SLACK = 1e-6
-
-
-def ruckig_move(machine: Machine, start, target, rate: float) -> Samples:
-    """Jerk-limited, time-synchronised move of seven actuators from rest at ``start`` (7,)
-    to rest at ``target`` (7,), sampled at ``rate`` (a whole number of samples)."""
-    from ruckig import InputParameter, Result, Ruckig, Trajectory
-
-    act = machine.actuators
-    otg = Ruckig(7)
-    inp = InputParameter(7)
-    inp.current_position = list(map(float, start))
-    inp.current_velocity = [0.0] * 7
-    inp.current_acceleration = [0.0] * 7
-    inp.target_position = list(map(float, target))
-    inp.target_velocity = [0.0] * 7
-    inp.target_acceleration = [0.0] * 7
-    inp.max_velocity = list(map(float, act.velocity_max))
-    inp.max_acceleration = list(map(float, act.acceleration_max))
-    inp.max_jerk = list(map(float, act.jerk_max))
-    trajectory = Trajectory(7)
-    result = otg.calculate(inp, trajectory)
-    if result not in (Result.Working, Result.Finished):
-        raise RefusedError(f"ruckig could not plan a positioning move ({result})")
-    # a whole number of output samples, so that every part of a plan keeps the same rate
-    steps = max(1, int(math.ceil(trajectory.duration * rate - 1e-9)))
-    if abs(steps / rate - trajectory.duration) > 1e-12:
-        inp.minimum_duration = steps / rate
-        result = otg.calculate(inp, trajectory)
-        if result not in (Result.Working, Result.Finished):
-            raise RefusedError(f"ruckig could not plan a positioning move ({result})")
-    t = np.arange(steps + 1) / rate
-    p, v, a = (np.empty((len(t), 7)) for _ in range(3))
-    for i, ti in enumerate(t):
-        p[i], v[i], a[i] = trajectory.at_time(float(ti))
-    return Samples(t, p, v, a, np.full(len(t), np.nan))
 
 
 def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: int, keep=None):

@@ -18,6 +18,7 @@ from .. import store
 class TimingSettings:
     feed: float | None = None          # length units per minute; None: the file's, else the machine's
     tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
+    angle_tolerance: float = 0.1       # largest tool-axis deviation from the programmed path, deg
     rate: float = 1000.0               # output samples per second
     margin: float = 0.995              # share of each velocity, acceleration and jerk limit planned for
     check_step: float = 0.005          # seconds between checks of a positioning move
@@ -102,5 +103,8 @@ class TimingResult:
     reductions: list                      # rows where the feed was reduced, with the binding limit
     max_tcp_deviation: float
     densified: int = 0                    # samples inserted to keep the TCP on the path
+    max_axis_deviation: float = 0.0       # deg: the tool axis's largest deviation from the programmed one
+    blends: int = 0                       # corners rounded within the tolerances
+    stops: int = 0                        # corners where the cut stops (reversals, no blend within them)
     warnings: list = field(default_factory=list)
     notices: list = field(default_factory=list)    # (seconds from the start, text): what the plan did

@@ -24,7 +24,7 @@ from ..machine import Machine
 from .jerk import jerk_limited_pieces
 from .results import Samples, Timed, TimingSettings
 from .sampling import DEGENERATE, Degenerate, actuator_samples, sample_pieces
-from .topp import binding_limits, optimum_duration, toppra, toppra_failure
+from .topp import FEED_LIMIT, binding_limits, optimum_duration, toppra, toppra_failure
 
 CORNER_DEG = 20.0       # a turn of the actuator path's chords beyond this is a corner
 #: A stretch gets at least this many gridpoints (resampled along its own spline).
@@ -52,10 +52,72 @@ def corners(q) -> np.ndarray:
     return np.flatnonzero(turn) + 1
 
 
-def pieces_at_corners(s, q) -> list[tuple[int, int]]:
-    """(start, stop) sample ranges between corners (each corner in both), or one range."""
-    cut = np.concatenate([[0], corners(q), [len(s) - 1]])
+def pieces_between(n: int, stops) -> list[tuple[int, int]]:
+    """(start, stop) ranges of n samples between the interior sample indices ``stops``
+    (each stop in both), or one range."""
+    stops = np.asarray(stops, dtype=int)
+    cut = np.unique(np.concatenate([[0], stops[(stops > 0) & (stops < n - 1)], [n - 1]]))
     return [(int(a), int(b) + 1) for a, b in zip(cut[:-1], cut[1:])]
+
+
+def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None) -> Samples:
+    """Jerk-limited, time-synchronised move of seven actuators from rest at ``start`` (7,)
+    to rest at ``target`` (7,), sampled at ``rate`` (a whole number of samples), within
+    the machine's limits (the velocity's ``velocity_max`` (7,) where given)."""
+    from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+    act = machine.actuators
+    otg = Ruckig(7)
+    inp = InputParameter(7)
+    inp.current_position = list(map(float, start))
+    inp.current_velocity = [0.0] * 7
+    inp.current_acceleration = [0.0] * 7
+    inp.target_position = list(map(float, target))
+    inp.target_velocity = [0.0] * 7
+    inp.target_acceleration = [0.0] * 7
+    inp.max_velocity = list(map(float, act.velocity_max if velocity_max is None else velocity_max))
+    inp.max_acceleration = list(map(float, act.acceleration_max))
+    inp.max_jerk = list(map(float, act.jerk_max))
+    trajectory = Trajectory(7)
+    result = otg.calculate(inp, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+    # a whole number of output samples, so that every part of a plan keeps the same rate
+    steps = max(1, int(math.ceil(trajectory.duration * rate - 1e-9)))
+    if abs(steps / rate - trajectory.duration) > 1e-12:
+        inp.minimum_duration = steps / rate
+        result = otg.calculate(inp, trajectory)
+        if result not in (Result.Working, Result.Finished):
+            raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+    t = np.arange(steps + 1) / rate
+    p, v, a = (np.empty((len(t), 7)) for _ in range(3))
+    for i, ti in enumerate(t):
+        p[i], v[i], a[i] = trajectory.at_time(float(ti))
+    return Samples(t, p, v, a, np.full(len(t), np.nan))
+
+
+def _chord(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
+    """A stretch of two samples, a straight chord in joint space between two stops: ruckig's
+    jerk-limited move, its velocities scaled so that the TCP (sigma (2,) long) keeps the
+    feed, and the velocity- and acceleration-limited time of the same line."""
+    act = machine.actuators
+    dq = np.abs(q[1] - q[0])
+    length = float(sigma[1] - sigma[0])
+    vmax = act.velocity_max * settings.margin
+    if np.isfinite(feed[1]) and length > 0:
+        vmax = np.minimum(vmax, np.maximum(feed[1] * dq / length, 1e-12))
+    samples = ruckig_move(machine, q[0], q[1], settings.rate, vmax)
+    moving = dq > 1e-15
+    v_u = float(np.min(np.where(moving, vmax / np.maximum(dq, 1e-300), np.inf)))
+    a_u = float(np.min(np.where(moving, act.acceleration_max / np.maximum(dq, 1e-300), np.inf)))
+    optimum = 2 * math.sqrt(1 / a_u) if v_u ** 2 >= a_u else 1 / v_u + v_u / a_u
+    major = int(np.argmax(dq))
+    share = (samples.position[:, major] - q[0, major]) / (q[1, major] - q[0, major]) if dq[major] > 0 else 0.0
+    samples.row = rows[0] + np.clip(share, 0.0, 1.0) * (rows[1] - rows[0])
+    grid_rows = np.asarray(rows, dtype=float)
+    slow = np.unique(np.floor(grid_rows + 1e-9).astype(int)) if np.isfinite(feed[1]) else np.zeros(0, dtype=int)
+    return Timed(samples, optimum, float(samples.t[-1]), np.asarray(s, dtype=float) - s[0], np.zeros(2), grid_rows,
+                 np.full(2, FEED_LIMIT), 0.0, slow)
 
 
 def _at_least(count, s, q, sigma, feed, rows):
@@ -71,16 +133,20 @@ def _at_least(count, s, q, sigma, feed, rows):
             np.interp(fine, s, rows))
 
 
-def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
+def time_path(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings, stops=None) -> Timed:
     """Time-parameterise one path: s (k,) increasing, q (k, 7) actuators, sigma (k,) TCP
     arc length, feed (k,) per second (the move ending at sample i uses feed[i]; inf for
     none), rows (k,) toolpath rows of the samples (for reports).
 
-    At the path's corners (:func:`corners`) the machine stops: each stretch between them
-    has its own actuator spline and is timed from rest to rest (:func:`time_stretch`)."""
-    parts = [time_stretch(machine, *_at_least(MIN_GRIDPOINTS, s[a:b], q[a:b], sigma[a:b] - sigma[a],
+    The machine stops at the sample indices ``stops`` (by default the path's corners,
+    :func:`corners`; a cut blends its corners and passes the stops it keeps): each stretch
+    between them has its own actuator spline and is timed from rest to rest
+    (:func:`time_stretch`)."""
+    parts = [_chord(machine, s[a:b], q[a:b], sigma[a:b] - sigma[a], feed[a:b], rows[a:b], settings)
+             if b - a == 2 and stops is not None else
+             time_stretch(machine, *_at_least(MIN_GRIDPOINTS, s[a:b], q[a:b], sigma[a:b] - sigma[a],
                                               feed[a:b], rows[a:b]), settings)
-             for a, b in pieces_at_corners(s, q)]
+             for a, b in pieces_between(len(s), corners(q) if stops is None else stops)]
     if len(parts) == 1:
         return parts[0]
     offsets = np.concatenate([[0.0], np.cumsum([p.grid_s[-1] for p in parts])])

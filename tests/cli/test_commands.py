@@ -164,3 +164,22 @@ def test_no_reconfigure_refuses_where_the_branch_must_change(tmp_path, monkeypat
 def test_retract_must_be_a_positive_length(value):
     result = run("plan", SAMPLES / "reconfigure_6axis.csv", "--retract", value)
     assert result.exit_code == 2 and "--retract" in result.output
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1", "91", "x"])
+def test_angle_tolerance_must_be_an_angle_above_zero_up_to_90_deg(value):
+    result = run("plan", SAMPLES / "raster_5axis.csv", "--angle-tolerance", value)
+    assert result.exit_code == 2 and "Invalid value for '--angle-tolerance'" in result.output
+
+
+def test_a_tighter_angle_tolerance_is_held_and_reported(tmp_path):
+    """The raster's blends and stops within --angle-tolerance 0.02 deg: the JSON report's
+    largest tool-axis deviation is within it, and the terminal says how many corners
+    were blended."""
+    report = tmp_path / "r.json"
+    result = run("plan", SAMPLES / "raster_5axis.csv", "--angle-tolerance", "0.02", "-o", tmp_path / "r.mcap",
+                 "--json", report)
+    assert result.exit_code == 0, result.output
+    timing = json.loads(report.read_text())["timing"]
+    assert 0 < timing["max_axis_deviation_deg"] <= 0.02
+    assert f"{timing['blends']} corner(s) blended, {timing['stops']} stop(s) at corners" in result.output

@@ -198,25 +198,18 @@ def test_the_raster_stops_at_its_corners_and_loses_little_more(plans):
     assert timing.cutting_optimum <= timing.cutting_time <= timing.cutting_optimum + 1.2 * len(found) * per_corner
 
 
-@pytest.mark.parametrize("chunk", [1, 5, 64, 8192])
-def test_slowest_feed_between_kept_samples_in_chunks_is_the_reduction_of_all_rows(seed, chunk):
-    """The feed of each interval between the spline's samples is the slowest commanded
-    since the previous one, however the rows are walked."""
-    from types import SimpleNamespace
-
-    from pmcam import store
-    from pmcam.timing import TimingSettings
-    from pmcam.timing.cutting import slowest_feed as _slowest_feed
+def test_the_feed_of_an_interval_between_spline_points_is_the_slowest_on_the_rows_it_crosses():
+    """Spline points sit on rows or between them; the interval ending at a point takes the
+    slowest feed of the moves it runs along (a row's feed is that of the move into it)."""
+    from pmcam.timing.cutting import interval_feed
     rng = np.random.default_rng(3)
     feed = rng.uniform(10, 100, 300)
-    feed[rng.random(300) < 0.2] = np.nan                   # rows without a feed: the default
-    lo, hi = 17, 260
-    keep = np.unique(np.concatenate([rng.choice(hi - lo, 40, replace=False), [0, hi - lo - 1]]))
-    expected = np.minimum.reduceat(np.where(np.isnan(feed[lo:hi]), seed.feed_default, feed[lo:hi]) / 60,
-                                   np.concatenate([[0], keep[:-1] + 1]))
-    with store.limits(chunk_rows=chunk):
-        got = _slowest_feed(SimpleNamespace(feed=feed), lo, hi, keep, TimingSettings(), seed)
-    np.testing.assert_array_equal(got, expected)
+    frac = np.unique(np.concatenate([rng.uniform(0, 299, 60), rng.integers(0, 300, 20), [0.0, 299.0]]))
+    got = interval_feed(feed, frac)
+    for k in range(1, len(frac)):
+        crossed = np.arange(int(np.floor(frac[k - 1])) + 1, int(np.ceil(frac[k])) + 1)
+        assert got[k] == feed[crossed].min(), k
+    assert got[0] == feed[0]
 
 
 def test_a_profile_far_slower_than_its_optimum_is_refused_before_it_is_sampled():

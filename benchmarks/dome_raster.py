@@ -1,0 +1,67 @@
+"""The dome raster of issue 14: a five-axis finishing raster over a spherical patch, the
+tool normal to the surface (tilted about 40 deg), zig-zag passes joined by one step-over
+chord each, one segment. Planned end to end by ``pmcam plan``: wall time, the cycle, and
+the jerk-limited cutting time against the velocity- and acceleration-limited optimum.
+
+Run by hand: ``python benchmarks/dome_raster.py [PASSES POINTS]`` (default 250 x 400 =
+100,000 poses). Target (issue 14): 100,000 poses planned in at most 15 s end to end, the
+jerk-limited time within 5 % of the optimum, the tolerance held at every corner.
+"""
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+#: The sphere: radius and centre (seed's unit); the patch: polar angles of the passes
+#: (deg, their tool tilt) and the azimuth range each pass sweeps (deg).
+RADIUS, CENTRE = 0.3, np.array([-0.19, 0.0, 1.77])
+POLAR, AZIMUTH = (33.0, 47.0), (-14.0, 14.0)
+
+
+def dome_raster(passes: int = 250, points: int = 400) -> np.ndarray:
+    """(passes * points, 6) rows x, y, z, i, j, k: pass p at polar angle POLAR[0] + p
+    step, sweeping AZIMUTH forward on even passes and back on odd ones; the tool axis is
+    the outward normal."""
+    polar = np.radians(np.linspace(*POLAR, passes))
+    azimuth = np.radians(np.linspace(*AZIMUTH, points))
+    rows = []
+    for p, th in enumerate(polar):
+        az = azimuth if p % 2 == 0 else azimuth[::-1]
+        normal = np.column_stack([np.sin(th) * np.cos(az), np.sin(th) * np.sin(az), np.full(points, np.cos(th))])
+        rows.append(np.column_stack([CENTRE + RADIUS * normal, normal]))
+    return np.vstack(rows)
+
+
+def write(path: Path, passes: int, points: int, feed: float = 30.0):
+    rows = dome_raster(passes, points)
+    with open(path, "w") as f:
+        f.write(f"# dome raster, {passes} passes of {points} points, tool normal to the surface\n")
+        f.write("x,y,z,i,j,k,feed\n")
+        np.savetxt(f, np.column_stack([rows, np.full(len(rows), feed)]), fmt="%.9f", delimiter=",")
+
+
+def main():
+    passes, points = (int(a) for a in sys.argv[1:3]) if len(sys.argv) > 2 else (250, 400)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "dome.csv"
+        write(path, passes, points)
+        t0 = time.perf_counter()
+        run = subprocess.run(["pmcam", "-q", "plan", str(path), "-o", str(Path(tmp) / "dome.mcap"),
+                              "--json", str(Path(tmp) / "dome.json")], capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if run.returncode:
+            print(f"exit {run.returncode}: {run.stderr.strip()[:300]}")
+            return
+        timing = json.loads((Path(tmp) / "dome.json").read_text())["timing"]
+    print(f"dome raster, {passes} x {points} = {passes * points} poses: {wall:.1f} s end to end")
+    print(json.dumps({k: v for k, v in timing.items() if not isinstance(v, (list, dict))}, indent=1))
+    print("target: 100,000 poses in at most 15 s; jerk-limited within 5 % of the optimum")
+
+
+if __name__ == "__main__":
+    main()

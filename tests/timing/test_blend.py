@@ -1,0 +1,105 @@
+"""Corner blends: the geometry of the measure, the corners found, and cuts that round
+gentle corners within the tolerances without stopping and stop at sharp ones."""
+
+import numpy as np
+import pytest
+
+from pmcam.frames import poses_to_transforms
+from pmcam.kinematics import forward_kinematics
+from pmcam.resolve import resolve
+from pmcam.timing import TimingSettings, time_plan
+from pmcam.timing.blend import CORNER_DEG, corner_rows, polyline_deviation
+from pmcam.toolpath import read_toolpath
+
+AXIS = np.array([0.0, -np.sin(np.radians(35.0)), np.cos(np.radians(35.0))])
+
+
+def zigzag(turns_deg, leg=0.05, points=40):
+    """TCP rows (n, 3) of legs ``leg`` long joined by the given turns (deg), alternating
+    left and right, in the plane z = 2 (a 180 deg turn goes straight back)."""
+    rows, heading = [np.array([-0.15, -0.05, 2.0])], 0.0
+    for k, turn in enumerate(list(turns_deg) + [0.0]):
+        step = np.array([np.cos(heading), np.sin(heading), 0.0]) * leg / (points - 1)
+        base = rows[-1]
+        rows.extend(base + step * i for i in range(1, points))
+        heading += np.radians(turn) * (1 if k % 2 == 0 else -1)
+    return np.array(rows)
+
+
+def planned(tmp_path, seed, turns):
+    rows = zigzag(turns)
+    path = tmp_path / "zigzag.csv"
+    np.savetxt(path, np.column_stack([rows, np.tile(AXIS, (len(rows), 1))]), fmt="%.9f", delimiter=",",
+               header="x,y,z,i,j,k", comments="")
+    tp = read_toolpath(path, seed)
+    res = resolve(seed, tp, compare=False)
+    return tp, res, time_plan(seed, tp, res)
+
+
+def test_polyline_deviation_is_the_distance_to_the_nearest_segment_and_the_axis_angle_there():
+    positions = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]])
+    axes = np.array([[0.0, 0, 1], [0, 0, 1], [np.sin(0.2), 0, np.cos(0.2)]])
+    tcp = np.array([[0.5, 0.1, 0.0], [1.2, 0.5, 0.0], [1.1, -0.1, 0.0]])
+    axis = np.array([[0.0, 0, 1], [0, 0, 1], [0, 0, 1]])
+    dev, ang = polyline_deviation(positions, axes, 0, 3, np.array([0.5, 1.5, 1.0]), tcp, axis)
+    np.testing.assert_allclose(dev, [0.1, 0.2, np.hypot(0.1, 0.1)], atol=1e-12)
+    # the second point is nearest (1, 0.5), halfway along the second segment
+    half = np.array([np.sin(0.2), 0, 1 + np.cos(0.2)]) / 2
+    np.testing.assert_allclose(ang, [0.0, np.degrees(np.arccos(half[2] / np.linalg.norm(half))), 0.0], atol=1e-9)
+
+
+def test_corner_rows_are_the_rows_where_the_chords_turn():
+    rows = zigzag([30.0, 90.0, 5.0])
+    q = np.column_stack([rows, np.zeros((len(rows), 4))])
+    q = np.insert(q, 60, q[60], axis=0)                      # a repeated row does not hide the turn
+    found, turns = corner_rows(q, 0, len(q))
+    np.testing.assert_array_equal(found, [39, 79])
+    np.testing.assert_allclose(turns, [30.0, 90.0], atol=1e-6)
+    assert CORNER_DEG > 5.0
+
+
+def _output_deviation(machine, tp, res, timing):
+    """TCP and tool-axis deviations (from the programmed polyline) of every cutting
+    output sample, by forward kinematics."""
+    s = timing.samples
+    cut = np.flatnonzero(np.isfinite(s.row))
+    row = np.asarray(s.row)[cut]
+    fk = forward_kinematics(machine.geometry, np.asarray(s.position)[cut], np.asarray(res.poses)[np.floor(row).astype(int)])
+    assert fk.converged.all()
+    tool = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
+    return polyline_deviation(tp.positions, np.asarray(tp.axes), 0, len(tp), row, tool[:, :3, 3], tool[:, :3, 2]), cut
+
+
+def _speed_at_rows(timing, rows):
+    s = timing.samples
+    row = np.asarray(s.row)
+    speed = np.linalg.norm(np.asarray(s.velocity), axis=1)
+    return np.array([speed[np.nanargmin(np.abs(row - r))] for r in rows])
+
+
+def test_gentle_corners_are_blended_within_the_tolerances_without_stopping(tmp_path, seed):
+    """Seven 30 deg corners: each rounded, none a stop; on every cutting output sample
+    the TCP stays within --tolerance of the programmed polyline and the tool axis
+    within --angle-tolerance; the limits hold."""
+    tp, res, timing = planned(tmp_path, seed, [30.0] * 7)
+    settings = TimingSettings()
+    assert (timing.blends, timing.stops) == (7, 0)
+    (dev, ang), _ = _output_deviation(seed, tp, res, timing)
+    assert dev.max() <= settings.tolerance and ang.max() <= settings.angle_tolerance
+    assert dev.max() > 0.1 * settings.tolerance                # the corners are cut, not followed
+    assert timing.max_tcp_deviation >= dev.max() * 0.9
+    cruise = _speed_at_rows(timing, [39 * k + 20 for k in range(1, 7)]).min()          # mid-leg
+    assert _speed_at_rows(timing, [39 * k for k in range(1, 8)]).min() > 0.3 * cruise
+    v = np.diff(timing.samples.position, axis=0) * settings.rate
+    assert np.all(np.abs(v) <= seed.actuators.velocity_max * (1 + 1e-3))
+
+
+@pytest.mark.parametrize("turn", [90.0, 135.0, 180.0])
+def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
+    """At 90 and 135 deg turns and at a reversal the cut stops at the corner row, where
+    the programmed path is followed exactly."""
+    tp, res, timing = planned(tmp_path, seed, [turn, turn])
+    assert (timing.blends, timing.stops) == (0, 2)
+    np.testing.assert_allclose(_speed_at_rows(timing, [39, 78]), 0.0, atol=1e-9)
+    (dev, ang), _ = _output_deviation(seed, tp, res, timing)
+    assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
