@@ -4,8 +4,8 @@ from the programmed path, timed with the feed.
 
 Spline points: rows about r / SPLINE_POINTS_PER_R apart in s (a spline through every
 sample of a dense piecewise-linear path would reproduce each corner and its noise, and
-crawl), none inside a corner's window, points on its legs graded towards it, and the
-programmed poses inserted where the spline strays. Each interval between spline points
+crawl), none inside a corner's window (its edges are points), and the programmed poses
+inserted where the spline strays. Each interval between spline points
 is measured by forward kinematics (more often in and near windows), and the TCP arc
 length the feed limits is the measured one (a blend is not the polyline's length).
 
@@ -15,10 +15,9 @@ settings); rows 0-based; n samples of the segment, k spline points.
 
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import dataclass
 
+import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .. import store
@@ -104,7 +103,7 @@ class _Cut:
 
     def __init__(self, machine: Machine, toolpath: Toolpath, resolution: Resolution, lo, hi,
                  settings: TimingSettings, entry):
-        self.machine, self.resolution, self.lo, self.hi, self.settings = machine, resolution, lo, hi, settings
+        self.machine, self.resolution, self.lo, self.hi = machine, resolution, lo, hi
         self.path, self.entry = resolution.path, entry
         self.s_all = np.asarray(resolution.s[lo:hi])
         self.alpha, self.tau = np.array(resolution.alpha[lo:hi]), np.array(resolution.tau[lo:hi])   # copies
@@ -174,14 +173,20 @@ class _Cut:
         for a, b in pieces_between(len(s), stops):
             inside = (interval >= a) & (interval < b - 1)
             q_chk[inside] = CubicSpline(s[a:b], pts.q[a:b])(s_chk[inside])
-        fk = forward_kinematics(self.machine.geometry, q_chk, pts.poses[interval])
-        tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
-        tcp, axis = tool[:, :3, 3], tool[:, :3, 2]
         rows = pts.rows[interval] + share * (pts.rows[interval + 1] - pts.rows[interval])
-        dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, rows, tcp, axis)
-        dev[~fk.converged] = np.inf
+        tcp, dev, ang = self.deviation(q_chk, pts.poses[interval], rows)
         return s_chk, interval, tcp, dev, ang
 
+    def deviation(self, q, guess, rows):
+        """TCP (m, 3), by forward kinematics from actuators q (m, 7) warm-started at platform
+        poses guess (m, 6), and its deviations (TCP, tool axis deg; (m,) each) from the
+        programmed polyline near fractional rows (m,); inf where it does not converge."""
+        fk = forward_kinematics(self.machine.geometry, q, guess)
+        tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
+        tcp = tool[:, :3, 3]
+        dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, rows, tcp, tool[:, :3, 2])
+        dev[~fk.converged] = np.inf
+        return tcp, dev, ang
 
     def sampled_deviation(self, samples, s_corner, half) -> tuple[float, float]:
         """The largest TCP and tool-axis deviations of the output samples inside the windows
@@ -200,11 +205,7 @@ class _Cut:
             if inside.size == 0:
                 continue
             guess = np.asarray(self.resolution.poses[np.floor(row[inside]).astype(int)])
-            fk = forward_kinematics(self.machine.geometry, np.asarray(samples.position[a:b])[inside], guess)
-            tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
-            dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, row[inside],
-                                          tool[:, :3, 3], tool[:, :3, 2])
-            dev[~fk.converged] = np.inf
+            _, dev, ang = self.deviation(np.asarray(samples.position[a:b])[inside], guess, row[inside])
             worst = [max(worst[0], float(dev.max())), max(worst[1], float(ang.max()))]
         return worst[0], worst[1]
 
@@ -238,8 +239,9 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
     tol, ang_tol = settings.tolerance, settings.angle_tolerance
     for _ in range(BLEND_ROUNDS + DENSIFY_ROUNDS):
         blend = half > 0
-        pts, stops = cut.points(s_c[blend], half[blend], rows_c[~blend], extra)
-        s_chk, interval, tcp, dev, ang = cut.measure(pts, stops, s_c[blend], half[blend])
+        windows = s_c[blend], half[blend].copy()          # those of the points built this round
+        pts, stops = cut.points(*windows, rows_c[~blend], extra)
+        s_chk, interval, tcp, dev, ang = cut.measure(pts, stops, *windows)
         bad = (dev > tol) | (ang > ang_tol)
         if not bad.any():
             break
@@ -263,7 +265,6 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
             extra = np.concatenate([extra, s_chk[[i for _, i in worst.values()]]])
     sigma = _arc_length(pts, interval, tcp)
     timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings, stops=stops)
-    blend = half > 0
-    dev_out, ang_out = cut.sampled_deviation(timed.samples, s_c[blend], half[blend])
+    dev_out, ang_out = cut.sampled_deviation(timed.samples, *windows)
     return CutTiming(timed, max(float(dev.max(initial=0.0)), dev_out), max(float(ang.max(initial=0.0)), ang_out),
-                     len(extra), int(np.count_nonzero(blend)), len(stops))
+                     len(extra), len(windows[0]), len(stops))
