@@ -10,9 +10,9 @@ where the blend, measured, breaks a tolerance. At a turn of more than BLEND_MAX_
 (a reversal among them) the machine stops, as it does where no blend holds the
 tolerances and where a corner has too little room (:func:`window_half_lengths`).
 
-Measuring (:func:`polyline_deviation`): a TCP position's deviation is its distance to
-the programmed polyline (the row segments near its own row); the tool axis's, the angle
-to the programmed axis at that nearest point. Units: the machine length unit, deg for
+Measuring (:func:`polyline_deviation`): the TCP's distance to the programmed path and
+the tool axis's angle to the programmed axis, both at the one point of the path (near
+the sample's own row) where they are jointly smallest against the tolerances. Units: the machine length unit, deg for
 angles; rows 0-based (fractional between rows); m query points.
 """
 
@@ -37,6 +37,8 @@ WINDOW_GAIN = 8.0
 GRADING = np.array([0.0])
 #: The smallest window blended, as a share of the first; below it the machine stops.
 MIN_SHARE = 0.125
+#: Points of a row segment tried between the TCP's nearest (0) and the axis's nearest (1).
+MEASURE_SHARES = np.linspace(0.0, 1.0, 7)
 #: Rounds of halving the windows whose blend breaks a tolerance (down to MIN_SHARE).
 BLEND_ROUNDS = 4
 #: Row segments either side of a point's own row searched for the nearest polyline point.
@@ -118,33 +120,48 @@ def inside_windows(s, s_corner, half) -> np.ndarray:
     return near < -1e-12 * np.maximum(half[k], 1e-300)
 
 
-def polyline_deviation(positions, axes, lo: int, hi: int, rows, tcp, axis) -> tuple[np.ndarray, np.ndarray]:
+def polyline_deviation(positions, axes, lo: int, hi: int, rows, tcp, axis,
+                       tolerances=(1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """Deviations of TCP positions tcp (m, 3) and tool axes axis (m, 3) (workpiece frame)
-    at fractional rows (m,) from the programmed polyline of rows lo..hi-1 (``positions``
-    and unit ``axes`` row arrays): the distance to the nearest point of the row segments
-    within REACH of the point's own row, and the angle (deg) between the axis and the
-    programmed axis there (interpolated linearly and normalised). Returns (m,) each,
+    at fractional rows (m,) from the programmed path of rows lo..hi-1 (``positions`` and
+    unit ``axes`` row arrays; between rows both linear, the axis normalised), measured at
+    one point of it: among the row segments within REACH of the point's own row and the
+    points of each between the TCP's nearest and the axis's nearest, the one where the
+    larger of deviation / tolerance (``tolerances``: length, deg) is smallest. (The axis
+    at the TCP's nearest point alone is no measure where the TCP stands still and the
+    axis turns.) Returns the TCP distance and the axis angle (deg) there, (m,) each,
     CHECK_CHUNK points at a time."""
     m = len(rows)
     tcp_dev, axis_dev = np.empty(m), np.empty(m)
     width = min(2 * REACH + 1, max(hi - lo - 1, 1))
+    tol, ang_tol = tolerances
     for c0 in range(0, m, CHECK_CHUNK):
         c1 = min(m, c0 + CHECK_CHUNK)
         first = np.clip(np.floor(rows[c0:c1]).astype(int) - REACH, lo, max(lo, hi - 1 - width))
         span_lo, span_hi = int(first.min()), int(min(first.max() + width + 1, hi))
         p, a = np.asarray(positions[span_lo:span_hi]), np.asarray(axes[span_lo:span_hi])
         idx = first[:, None] - span_lo + np.arange(width)[None, :]        # (chunk, width) segment starts
-        pa, pb = p[idx], p[np.minimum(idx + 1, len(p) - 1)]
-        d = pb - pa
+        nxt = np.minimum(idx + 1, len(p) - 1)
+        pa, d = p[idx], p[nxt] - p[idx]
+        aa, da = a[idx], a[nxt] - a[idx]
         x = tcp[c0:c1, None, :]
-        t = np.clip(np.einsum("mwi,mwi->mw", x - pa, d) / np.maximum(np.einsum("mwi,mwi->mw", d, d), 1e-300), 0.0, 1.0)
-        dist = np.linalg.norm(x - (pa + t[..., None] * d), axis=2)
-        best = np.argmin(dist, axis=1)
+        u = (axis[c0:c1] / np.linalg.norm(axis[c0:c1], axis=1)[:, None])[:, None, :]
+        t_pos = np.clip(np.einsum("mwi,mwi->mw", x - pa, d) / np.maximum(np.einsum("mwi,mwi->mw", d, d), 1e-300), 0, 1)
+        t_ang = np.clip(np.einsum("mwi,mwi->mw", u - aa, da) / np.maximum(np.einsum("mwi,mwi->mw", da, da), 1e-300), 0, 1)
+        best = np.full(t_pos.shape, np.inf)
+        dist_best, ang_best = np.empty(t_pos.shape), np.empty(t_pos.shape)
+        for share in MEASURE_SHARES:
+            t = (t_pos + share * (t_ang - t_pos))[..., None]
+            dist = np.linalg.norm(x - (pa + t * d), axis=2)
+            programmed = aa + t * da
+            cos = np.einsum("mwi,mwi->mw", programmed, u) / np.linalg.norm(programmed, axis=2)
+            ang = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+            score = np.maximum(dist / tol, ang / ang_tol)
+            better = score < best
+            best = np.where(better, score, best)
+            dist_best = np.where(better, dist, dist_best)
+            ang_best = np.where(better, ang, ang_best)
+        k = np.argmin(best, axis=1)
         pick = np.arange(c1 - c0)
-        tcp_dev[c0:c1] = dist[pick, best]
-        k, tb = idx[pick, best], t[pick, best][:, None]
-        programmed = a[k] * (1 - tb) + a[np.minimum(k + 1, len(a) - 1)] * tb
-        programmed /= np.linalg.norm(programmed, axis=1)[:, None]
-        actual = axis[c0:c1] / np.linalg.norm(axis[c0:c1], axis=1)[:, None]
-        axis_dev[c0:c1] = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", programmed, actual), -1.0, 1.0)))
+        tcp_dev[c0:c1], axis_dev[c0:c1] = dist_best[pick, k], ang_best[pick, k]
     return tcp_dev, axis_dev

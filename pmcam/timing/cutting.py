@@ -21,6 +21,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .. import store
+from ..errors import RefusedError
 from ..frames import poses_to_transforms
 from ..kinematics import forward_kinematics, inverse_kinematics
 from ..machine import Machine
@@ -110,6 +111,7 @@ class _Cut:
         if entry is not None:                 # (row lo keeps the state the cut before arrives in)
             self.alpha[0], self.tau[0] = entry.alpha, entry.tau
         self.feed_rows = feed_per_second(toolpath, lo, hi, settings, machine)
+        self.tolerance, self.angle_tolerance = settings.tolerance, settings.angle_tolerance
         self.spacing = machine.geometry.r / SPLINE_POINTS_PER_R
         marks = np.arange(self.s_all[0], self.s_all[-1], self.spacing)
         self.mark_rows = np.unique(np.concatenate([np.searchsorted(self.s_all, marks), [hi - lo - 1]]))
@@ -155,8 +157,10 @@ class _Cut:
     def measure(self, pts: _SplinePoints, stops, s_corner, half):
         """Check points between the spline points (WINDOW_CHECKS per window, GRADED_CHECKS
         near one, else one), the TCP (k,) and tool axis the spline gives there (forward
-        kinematics) and their deviations from the programmed polyline. Returns the check
-        points' path parameters, interval indices, TCPs and deviations (TCP, axis deg)."""
+        kinematics), their deviations from the programmed polyline and, outside the
+        windows, the largest actuator's from the resolved state at the same s. Returns the
+        check points' path parameters, interval indices, TCPs and deviations (m, 3): TCP,
+        axis (deg), actuator (0 in the windows)."""
         s = pts.s
         mid = (s[:-1] + s[1:]) / 2
         near = np.ones(len(mid), dtype=int)
@@ -175,7 +179,11 @@ class _Cut:
             q_chk[inside] = CubicSpline(s[a:b], pts.q[a:b])(s_chk[inside])
         rows = pts.rows[interval] + share * (pts.rows[interval + 1] - pts.rows[interval])
         tcp, dev, ang = self.deviation(q_chk, pts.poses[interval], rows)
-        return s_chk, interval, tcp, dev, ang
+        # outside the windows the spline follows the resolved states, not only the polyline
+        q_dev = np.zeros(len(s_chk))
+        out = ~inside_windows(s_chk, s_corner, half)
+        q_dev[out] = np.abs(q_chk[out] - self.states(s_chk[out])[0]).max(axis=1)
+        return s_chk, interval, tcp, np.column_stack([dev, ang, q_dev])
 
     def deviation(self, q, guess, rows):
         """TCP (m, 3), by forward kinematics from actuators q (m, 7) warm-started at platform
@@ -184,7 +192,8 @@ class _Cut:
         fk = forward_kinematics(self.machine.geometry, q, guess)
         tool = self.machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
         tcp = tool[:, :3, 3]
-        dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, rows, tcp, tool[:, :3, 2])
+        dev, ang = polyline_deviation(self.path.positions, self.axes, self.lo, self.hi, rows, tcp, tool[:, :3, 2],
+                                      (self.tolerance, self.angle_tolerance))
         dev[~fk.converged] = np.inf
         return tcp, dev, ang
 
@@ -220,6 +229,20 @@ def _arc_length(pts: _SplinePoints, interval, tcp) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(steps)])[at]
 
 
+def _stray(pts: _SplinePoints, interval, s_chk, score, devs, settings: TimingSettings) -> RefusedError:
+    """The refusal of a spline that still strays after every round: the worst check
+    point's row (1-based, of the move ending there) and its deviations."""
+    i = int(np.argmax(score))
+    j = interval[i]
+    share = (s_chk[i] - pts.s[j]) / max(pts.s[j + 1] - pts.s[j], 1e-300)
+    row = int(np.ceil(pts.rows[j] + share * (pts.rows[j + 1] - pts.rows[j]))) + 1
+    dev, ang, q_dev = devs[i]
+    return RefusedError(f"near row {row} the actuator spline leaves the programmed path by {dev:.3g}, the "
+                        f"tool axis by {ang:.3g} deg and the resolved actuators by {q_dev:.3g} (tolerances "
+                        f"{settings.tolerance:g}, --angle-tolerance {settings.angle_tolerance:g}) even "
+                        f"after densifying the path")
+
+
 def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: int, hi: int,
              settings: TimingSettings, entry=None) -> CutTiming:
     """Time cutting segment lo..hi-1 (starting in the configuration of ``entry``, a
@@ -241,8 +264,9 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
         blend = half > 0
         windows = s_c[blend], half[blend].copy()          # those of the points built this round
         pts, stops = cut.points(*windows, rows_c[~blend], extra)
-        s_chk, interval, tcp, dev, ang = cut.measure(pts, stops, *windows)
-        bad = (dev > tol) | (ang > ang_tol)
+        s_chk, interval, tcp, devs = cut.measure(pts, stops, *windows)
+        score = (devs / [tol, ang_tol, tol]).max(axis=1)
+        bad = score > 1.0
         if not bad.any():
             break
         # a bad check point near a window halves it (a blend that fails at its floor
@@ -258,13 +282,15 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
         lone = np.flatnonzero(bad)[owner < 0]
         if lone.size:
             worst = {}
-            score = np.maximum(dev[lone] / tol, ang[lone] / ang_tol)
-            for i, sc in zip(lone, score):
+            for i, sc in zip(lone, score[lone]):
                 if sc > worst.get(interval[i], (0.0, 0))[0]:
                     worst[interval[i]] = (sc, i)
             extra = np.concatenate([extra, s_chk[[i for _, i in worst.values()]]])
+    else:
+        raise _stray(pts, interval, s_chk, score, devs, settings)
     sigma = _arc_length(pts, interval, tcp)
     timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings, stops=stops)
     dev_out, ang_out = cut.sampled_deviation(timed.samples, *windows)
-    return CutTiming(timed, max(float(dev.max(initial=0.0)), dev_out), max(float(ang.max(initial=0.0)), ang_out),
+    dev, ang = devs[:, 0].max(initial=0.0), devs[:, 1].max(initial=0.0)
+    return CutTiming(timed, max(float(dev), dev_out), max(float(ang), ang_out),
                      len(extra), len(windows[0]), len(stops))

@@ -37,15 +37,33 @@ def planned(tmp_path, seed, turns):
 
 
 def test_polyline_deviation_is_the_distance_to_the_nearest_segment_and_the_axis_angle_there():
+    """Where the length tolerance is the tight one, the point measured is the TCP's
+    nearest and the axis angle is the one there."""
     positions = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]])
     axes = np.array([[0.0, 0, 1], [0, 0, 1], [np.sin(0.2), 0, np.cos(0.2)]])
     tcp = np.array([[0.5, 0.1, 0.0], [1.2, 0.5, 0.0], [1.1, -0.1, 0.0]])
     axis = np.array([[0.0, 0, 1], [0, 0, 1], [0, 0, 1]])
-    dev, ang = polyline_deviation(positions, axes, 0, 3, np.array([0.5, 1.5, 1.0]), tcp, axis)
+    dev, ang = polyline_deviation(positions, axes, 0, 3, np.array([0.5, 1.5, 1.0]), tcp, axis, (1e-3, 1e3))
     np.testing.assert_allclose(dev, [0.1, 0.2, np.hypot(0.1, 0.1)], atol=1e-12)
     # the second point is nearest (1, 0.5), halfway along the second segment
     half = np.array([np.sin(0.2), 0, 1 + np.cos(0.2)]) / 2
     np.testing.assert_allclose(ang, [0.0, np.degrees(np.arccos(half[2] / np.linalg.norm(half))), 0.0], atol=1e-9)
+
+
+def test_where_the_tcp_stands_still_the_axis_is_measured_against_the_nearest_programmed_axis():
+    """A pure rotation (every row at one point, the axis turning 1 deg a row): a tool axis
+    between two rows' axes deviates from the programmed sweep by 0, whatever the row
+    it is reported near; one beyond the sweep by its angle to the sweep's end."""
+    n = 10
+    tilt = np.radians(np.arange(n, dtype=float))
+    axes = np.column_stack([np.sin(tilt), np.zeros(n), np.cos(tilt)])
+    positions = np.zeros((n, 3))
+    query = np.radians([3.5, 3.5, 12.0])
+    axis = np.column_stack([np.sin(query), np.zeros(3), np.cos(query)])
+    dev, ang = polyline_deviation(positions, axes, 0, n, np.array([3.0, 8.0, 8.5]), np.zeros((3, 3)), axis,
+                                  (1e-3, 0.1))
+    np.testing.assert_allclose(dev, 0.0, atol=1e-15)
+    np.testing.assert_allclose(ang, [0.0, 0.0, 3.0], atol=1e-6)
 
 
 def test_corner_rows_are_the_rows_where_the_chords_turn():
