@@ -39,9 +39,30 @@ units_option = click.option(
 toolpath_argument = click.argument("toolpath", type=click.Path(dir_okay=False))
 
 
+def _parse_axis(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        numbers = [float(p) for p in value.split(",")]
+    except ValueError:
+        raise click.BadParameter(f"expected I,J,K numbers, got {value!r}") from None
+    if len(numbers) != 3 or not all(abs(v) < float("inf") for v in numbers) or sum(v * v for v in numbers) < 1e-24:
+        raise click.BadParameter(f"expected three finite numbers I,J,K, not all 0, got {value!r}")
+    return numbers
+
+
+def format_options(f):
+    """The toolpath's format and the fixed tool axis of three-axis G-code."""
+    from pmcam.toolpath import FORMATS
+    f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="auto", show_default=True,
+                     help="Toolpath format (auto: by content; gcode: any G-code dialect).")(f)
+    return click.option("--tool-axis", callback=_parse_axis, metavar="I,J,K",
+                        help="Tool axis of three-axis G-code, workpiece frame (default 0,0,1).")(f)
+
+
 def input_options(f):
-    """The machine, the work offset and the toolpath's unit."""
-    return machine_option(work_offset_option(units_option(f)))
+    """The machine, the work offset, the toolpath's unit and format."""
+    return machine_option(work_offset_option(units_option(format_options(f))))
 
 
 def resolution_options(f):
@@ -86,8 +107,10 @@ def timing_options(f):
 def inputs_from(kw: dict):
     """InputOptions from (and taken out of) a command's keyword arguments."""
     from pmcam.inputs import InputOptions
+    axis = kw.pop("tool_axis")
     return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"),
-                        retract=kw.pop("retract", None))
+                        retract=kw.pop("retract", None), fmt=kw.pop("fmt"),
+                        tool_axis=None if axis is None else tuple(axis))
 
 
 def resolution_from(kw: dict):
@@ -105,5 +128,6 @@ def plan_options_from(kw: dict, **outputs):
     resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
     timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"),
                             angle_tolerance=kw.pop("angle_tolerance"), rate=kw.pop("rate"))
-    return PlanOptions(inputs=inputs_from(kw), resolution=resolution, timing=timing,
+    inputs = dataclasses.replace(inputs_from(kw), tolerance=timing.tolerance)
+    return PlanOptions(inputs=inputs, resolution=resolution, timing=timing,
                        logging=LogSettings(log_rate=kw.pop("log_rate")), **outputs)

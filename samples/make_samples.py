@@ -160,5 +160,87 @@ def apt():
     (HERE / "helix_5axis.apt").write_text("\n".join(lines) + "\n")
 
 
+def _fmt(v):
+    return f"{v:.6f}"
+
+
+def _changed(names, values, last, signed=False):
+    """The words of the values that differ from ``last`` (modal coordinates)."""
+    return [f"{n}{'+' if signed and v >= 0 else ''}{_fmt(v)}" for n, v, old in zip(names, values, last) if old != _fmt(v)]
+
+
+def dialects():
+    """The arcs of rapids_5axis.csv (tool tilt 45, rapids between them, feed 25) as APT
+    CLDATA and as G-code with tool vectors in the Sinumerik, Heidenhain and Fanuc
+    dialects, written the way posts write them (modal words, coordinates only where they
+    change), so that the readers can be compared pose for pose."""
+    rows = arcs(45.0, -90.0)
+    apt = ["$$ pmcam sample: the arcs of rapids_5axis.csv as APT CLDATA", "PARTNO/ARCS", "UNITS/MM", "MULTAX/ON",
+           "FEDRAT/25.0"]
+    sin = ["; pmcam sample: the arcs of rapids_5axis.csv, Sinumerik with TRAORI (tool vector A3 B3 C3)",
+           "N10 G71 G90 G94", "N20 T1 D1 M6", "N30 S12000 M3", "N40 TRAORI", "N50 ORIWKS"]
+    hei = ["0 BEGIN PGM ARCS MM", "1 BLK FORM 0.1 Z X-0.2 Y-0.2 Z+1.9", "2 BLK FORM 0.2 X+0.2 Y+0.2 Z+2.1",
+           "3 TOOL CALL 1 Z S12000", "4 FUNCTION TCPM F TCP AXIS POS PATHCTRL AXIS",
+           "5 ; pmcam sample: the arcs of rapids_5axis.csv, Heidenhain LN with tool vectors"]
+    fan = ["%", "O0001 (PMCAM SAMPLE: THE ARCS OF RAPIDS_5AXIS.CSV, FANUC TCP TYPE 2)", "N10 G21 G90 G94 G17",
+           "N20 T1 M6", "N30 S12000 M3", "N40 G43.5 H1 " + " ".join(f"{n}{_fmt(v)}" for n, v in zip("IJK", rows[0][3:6]))]
+    last_s, last_f = [None] * 3, [None] * 3
+    motion_s = motion_f = feed_s = feed_h = feed_f = None
+    for x, y, z, i, j, k, motion, feed in rows:
+        rapid = motion == "rapid"
+        if rapid:
+            apt.append("RAPID")
+        apt.append("GOTO/" + ",".join(_fmt(v) for v in (x, y, z, i, j, k)))
+        g = "G0" if rapid else "G1"
+        words = ([g] if g != motion_s else []) + _changed("XYZ", (x, y, z), last_s)
+        words += [f"{n}={_fmt(v)}" for n, v in zip(("A3", "B3", "C3"), (i, j, k)) if _fmt(v) != _fmt(0.0)]
+        if not rapid and feed != feed_s:
+            words.append(f"F{feed:g}")
+            feed_s = feed
+        sin.append(f"N{10 * len(sin)} " + " ".join(words))
+        motion_s, last_s = g, [_fmt(v) for v in (x, y, z)]
+        words = ["LN"] + [f"{n}{'+' if v >= 0 else ''}{_fmt(v)}" for n, v in zip("XYZ", (x, y, z))]
+        words += [f"{n}{'+' if v >= 0 else ''}{_fmt(v)}" for n, v in zip(("TX", "TY", "TZ"), (i, j, k))]
+        if rapid:
+            words.append("FMAX")
+        elif feed != feed_h:
+            words.append(f"F{feed:g}")
+            feed_h = feed
+        hei.append(f"{len(hei)} " + " ".join(words))
+        words = ([g] if g != motion_f else []) + _changed("XYZ", (x, y, z), last_f)
+        words += [f"{n}{_fmt(v)}" for n, v in zip("IJK", (i, j, k))]
+        if not rapid and feed != feed_f:
+            words.append(f"F{feed:g}")
+            feed_f = feed
+        fan.append(f"N{10 * (len(fan) - 1)} " + " ".join(words))
+        motion_f, last_f = g, [_fmt(v) for v in (x, y, z)]
+    apt += ["SPINDL/OFF", "FINI"]
+    sin += [f"N{10 * len(sin)} M5", f"N{10 * (len(sin) + 1)} TRAFOOF", f"N{10 * (len(sin) + 2)} M30"]
+    hei += [f"{len(hei)} M5", f"{len(hei) + 1} END PGM ARCS MM"]
+    fan += [f"N{10 * (len(fan) - 1)} G49", f"N{10 * len(fan)} M30", "%"]
+    for name, lines in [("rapids_5axis.apt", apt), ("rapids_5axis_sinumerik.mpf", sin),
+                        ("rapids_5axis_heidenhain.h", hei), ("rapids_5axis_fanuc.nc", fan)]:
+        (HERE / name).write_text("\n".join(lines) + "\n")
+
+
+def pocket():
+    """Three-axis ISO G-code with arcs (G2/G3 by I J and by R, a full circle, a helical
+    ramp): a pocket at z = 2, the tool axis fixed (plan it with --tool-axis)."""
+    lines = ["(pmcam sample: a three-axis pocket with arcs; plan with --tool-axis 0.707107,0,0.707107)",
+             "G21 G90 G94 G17", "T1 M6", "S12000 M3",
+             "G0 X0.06 Y0 Z2.03",
+             "G1 Z2.02 F25",
+             "G3 X0.06 Y0 Z2.0 I-0.06 J0 (a helical ramp: one turn down to z 2)",
+             "G3 X0.06 Y0 I-0.06 J0 (the full circle at z 2)",
+             "G1 X0.1",
+             "G3 X0 Y0.1 R0.1",
+             "G3 X-0.1 Y0 R0.1",
+             "G3 X0 Y-0.1 I0.1 J0",
+             "G2 X0.1 Y0 R-0.1 (three quarters back, clockwise, R < 0: the long way)",
+             "G91 G1 X0.02",
+             "G90 G0 Z2.03", "M5", "M30"]
+    (HERE / "pocket_3axis.nc").write_text("\n".join(lines) + "\n")
+
+
 if __name__ == "__main__":
-    helix(); raster(); flank(); rapids(); crossing(); thin_passage(); reconfigure(); apt()
+    helix(); raster(); flank(); rapids(); crossing(); thin_passage(); reconfigure(); apt(); dialects(); pocket()

@@ -79,16 +79,22 @@ def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None)
     inp.max_acceleration = list(map(float, act.acceleration_max))
     inp.max_jerk = list(map(float, act.jerk_max))
     trajectory = Trajectory(7)
-    result = otg.calculate(inp, trajectory)
-    if result not in (Result.Working, Result.Finished):
-        raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+
+    def calculate():
+        try:                    # (ruckig's error codes beyond its enum raise ValueError)
+            result = otg.calculate(inp, trajectory)
+        except ValueError as exc:
+            result = ("its trajectory would last longer than ruckig's numerical limit (a feed this slow?)"
+                      if "-101" in str(exc) else exc)
+        if result not in (Result.Working, Result.Finished):
+            raise RefusedError(f"ruckig could not plan a move from {np.round(start, 6).tolist()} to "
+                               f"{np.round(target, 6).tolist()} within the limits ({result})")
+    calculate()
     # a whole number of output samples, so that every part of a plan keeps the same rate
     steps = max(1, int(math.ceil(trajectory.duration * rate - 1e-9)))
     if abs(steps / rate - trajectory.duration) > 1e-12:
         inp.minimum_duration = steps / rate
-        result = otg.calculate(inp, trajectory)
-        if result not in (Result.Working, Result.Finished):
-            raise RefusedError(f"ruckig could not plan a positioning move ({result})")
+        calculate()
     t = np.arange(steps + 1) / rate
     p, v, a = (np.empty((len(t), 7)) for _ in range(3))
     for i, ti in enumerate(t):

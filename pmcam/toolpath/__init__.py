@@ -1,7 +1,9 @@
-"""Toolpaths: tool (TCP) poses in the workpiece frame, read from CSV or APT CLDATA.
+"""Toolpaths: tool (TCP) poses in the workpiece frame, read from CSV, APT CLDATA or
+G-code.
 
 Formats are those of spec/interfaces.md, one reader module each
-(:mod:`~pmcam.toolpath.csv_reader`, :mod:`~pmcam.toolpath.apt_reader`). A
+(:mod:`~pmcam.toolpath.csv_reader`, :mod:`~pmcam.toolpath.apt_reader`,
+:mod:`~pmcam.toolpath.gcode_reader`). A
 :class:`Toolpath` holds n rows:
 
 - ``positions`` : (n, 3) TCP in the workpiece frame, machine length unit.
@@ -28,18 +30,28 @@ import os
 import re
 from pathlib import Path
 
-from ..errors import ToolpathError
+import numpy as np
+
+from .. import store
+from ..errors import RefusedError, ToolpathError
 from ..machine import LENGTH_UNITS_M, Machine
 from .apt_reader import read_apt
 from .csv_reader import read_csv
+from .gcode_reader import DIALECTS, read_gcode
 from .model import Toolpath, unit_scale
 from .rows import Rows
 
-__all__ = ["Toolpath", "read_toolpath", "unit_scale"]
+__all__ = ["FORMATS", "Toolpath", "beyond_reach", "detect_format", "read_toolpath", "unit_scale"]
+
+#: Toolpath formats (``--format``): "auto" chooses by content.
+FORMATS = ("auto", "csv", "apt", *DIALECTS)
 
 
 _APT_START = re.compile(r"^\s*(\$\$|[A-Z][A-Z0-9]*\s*/|GOTO|RAPID|FINI|MULTAX|FEDRAT|PARTNO|UNITS)",
                         re.IGNORECASE)
+# a G-code file's first line: %, a program number, a block, a word, a comment, a Heidenhain program
+_GCODE_START = re.compile(r"^\s*(%|[O:]\d|N\d|[GMTSFXYZ]\s*[+-]?[\d.]|\(|;|TRAORI|(\d+\s+)?BEGIN\s+PGM|\d+\s+[A-Z])",
+                          re.IGNORECASE)
 
 
 def _first_content_line(handle):
@@ -49,26 +61,82 @@ def _first_content_line(handle):
     return None
 
 
+#: A TCP farther than this many machine sizes (base radius plus links plus the longest
+#: stroke) from the workpiece origin (itself placed in the base) is beyond every pose.
+REACH_FACTOR = 10.0
+
+
+def beyond_reach(machine: Machine, toolpath: Toolpath) -> RefusedError | None:
+    """The refusal of a toolpath with rows that no pose of the machine reaches by far
+    (REACH_FACTOR machine sizes; they would make the path's length, and what is sampled
+    along it, absurd), naming the first such row and its line; else None. A chunk of rows
+    at a time."""
+    g, act = machine.geometry, machine.actuators
+    size = g.R + g.a + g.b + g.c + float(np.max(np.abs(np.concatenate([act.stroke_min, act.stroke_max]))))
+    reach = REACH_FACTOR * size + float(np.linalg.norm(machine.workpiece_in_base[:3, 3]))
+    count, first = 0, None
+    for a, b in store.chunks(0, len(toolpath)):
+        far = np.flatnonzero(np.linalg.norm(np.asarray(toolpath.positions[a:b]), axis=1) > reach)
+        count += len(far)
+        if first is None and len(far):
+            first = a + int(far[0])
+    if first is None:
+        return None
+    p = np.asarray(toolpath.positions[first])
+    return RefusedError(f"{toolpath.source}:{int(toolpath.lines[first])}: {count} row(s) beyond the machine's reach, "
+                        f"the first row {first + 1} at ({p[0]:.6g}, {p[1]:.6g}, {p[2]:.6g}), more than {reach:.6g} "
+                        f"{machine.length_unit} from the workpiece origin: nothing was planned")
+
+
+def detect_format(first: str | None) -> str:
+    """The format of a file whose first content line is ``first``: "apt" (an APT word),
+    "gcode" (a block, a word, %, a program number or comment) or "csv" (a header row)."""
+    if first is not None and _APT_START.match(first):
+        return "apt"
+    if first is not None and _GCODE_START.match(first):
+        return "gcode"
+    return "csv"
+
+
 def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None = None,
-                  progress=None) -> Toolpath:
-    """Read a CSV or APT CLDATA toolpath (chosen by content: APT files start with an APT
-    word, CSV files with a header row) in ``units`` (default: the machine's unit).
-    ``progress(fraction)`` hears how much of the file has been read, a chunk of rows at
-    a time."""
+                  progress=None, fmt: str = "auto", tool_axis=(0.0, 0.0, 1.0), tolerance: float = 1e-3) -> Toolpath:
+    """Read a CSV, APT CLDATA or G-code toolpath (``fmt`` one of FORMATS; "auto" chooses
+    by content, :func:`detect_format`) in ``units`` (default: the machine's unit).
+    G-code only: ``tool_axis`` (3,) is the fixed axis of three-axis code and arcs become
+    chords within ``tolerance`` (machine unit). ``progress(fraction)`` hears how much of
+    the file has been read, a chunk of rows at a time."""
     path = Path(path)
     if units is not None and units not in LENGTH_UNITS_M:
         raise ToolpathError(path, None, None, f"unknown unit {units!r} (use one of {', '.join(LENGTH_UNITS_M)})")
+    if fmt not in FORMATS:
+        raise ToolpathError(path, None, None, f"unknown format {fmt!r} (use one of {', '.join(FORMATS)})")
     try:
-        handle = open(path, "r", encoding="utf-8", errors="strict", newline="")
+        handle = open(path, "r", encoding="utf-8-sig", errors="strict", newline="")
     except OSError as exc:
         raise ToolpathError(path, None, None, f"cannot read toolpath: {exc.strerror}") from None
     with handle:
         try:
-            first = _first_content_line(handle)
-            handle.seek(0)
+            if fmt == "auto":
+                fmt = detect_format(_first_content_line(handle))
+                handle.seek(0)
             rows = Rows(handle, progress)
-            if first is not None and _APT_START.match(first):
+            if fmt == "apt":
                 return read_apt(handle, str(path), machine, units, rows)
+            if fmt in DIALECTS:
+                return read_gcode(handle, str(path), machine, units, rows, fmt, tool_axis, tolerance)
             return read_csv(handle, str(path), unit_scale(units, machine), rows)
-        except UnicodeDecodeError as exc:
-            raise ToolpathError(path, None, None, f"not a text file ({exc.reason})") from None
+        except UnicodeDecodeError:
+            raise _not_utf8(path) from None
+
+
+def _not_utf8(path: Path) -> ToolpathError:
+    """The error naming the line and column of a file's first byte that is not UTF-8."""
+    with open(path, "rb") as f:
+        for lineno, raw in enumerate(f, start=1):
+            try:
+                raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                col = len(raw[:exc.start].decode("utf-8")) + 1
+                return ToolpathError(path, lineno, col, f"byte 0x{raw[exc.start]:02x} is not UTF-8 text "
+                                                        "(save the file as UTF-8)")
+    return ToolpathError(path, None, None, "not UTF-8 text")

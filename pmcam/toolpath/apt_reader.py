@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import ToolpathError
 from ..machine import LENGTH_UNITS_M, Machine
 from .model import Toolpath, unit_scale
-from .rows import Rows, converted, stacked
+from .rows import Rows, converted, stacked, usable, usable_feed
 
 _FEED_UNITS_M = {"MMPM": 1e-3, "IPM": 0.0254}
 _APT_UNITS = {"MM": "mm", "INCHES": "in", "INCH": "in", "CM": "cm", "FEET": None}
@@ -57,8 +57,9 @@ def _goto_values(source, line, offset, args) -> list[float]:
             v = float(a)
         except ValueError:
             raise ToolpathError(source, line, col, f"{a!r} is not a number (GOTO)") from None
-        if not math.isfinite(v):
-            raise ToolpathError(source, line, col, f"{a} is not a finite number (GOTO)")
+        problem = usable(v)
+        if problem:
+            raise ToolpathError(source, line, col, f"{a} {problem} (GOTO)")
         values.append(v)
         col += len(a) + 1
     return values
@@ -76,8 +77,10 @@ def _feed(source, line, offset, args) -> float:
                 number = float(a)
             except ValueError:
                 raise ToolpathError(source, line, offset, f"{a!r} is not a feed (FEDRAT)") from None
-    if number is None or not math.isfinite(number) or number <= 0:
+    if number is None or number <= 0:
         raise ToolpathError(source, line, offset, "FEDRAT needs a positive feed")
+    if usable_feed(number):
+        raise ToolpathError(source, line, offset, f"FEDRAT/{number:g} {usable_feed(number)}")
     return number * _FEED_UNITS_M[unit] if unit else -number
 
 

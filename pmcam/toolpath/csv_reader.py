@@ -14,7 +14,7 @@ import numpy as np
 from .. import store
 from ..errors import ToolpathError
 from .model import Toolpath
-from .rows import Rows, converted, stacked, unit_rows
+from .rows import Rows, converted, stacked, unit_rows, usable, usable_feed
 
 _ORIENT_AXIS = ("i", "j", "k")
 _ORIENT_EULER = ("phi", "theta", "psi")
@@ -52,17 +52,34 @@ def _content_lines(handle):
             yield lineno, text
 
 
+def _shown(text: str, most: int = 40) -> str:
+    """``text`` quoted for a message, cut to ``most`` characters."""
+    return repr(text) if len(text) <= most else repr(text[:most]) + f"... ({len(text)} characters)"
+
+
+def _separator_hint(text: str) -> str:
+    """A hint when a line separates its fields by something other than commas."""
+    for sep, name in ((";", "';'"), ("\t", "tabs")):
+        if sep in text:
+            return f" (the line has {name}: pmcam reads comma-separated values)"
+    return ""
+
+
 def _parse_header(source: str, line: int, header: str) -> _Header:
+    if "," not in header and _separator_hint(header):
+        col = min(i for i in (header.find(";"), header.find("\t")) if i >= 0) + 1
+        raise ToolpathError(source, line, col, "the header's fields are not separated by commas"
+                            + _separator_hint(header))
     fields, starts = _split(header)
     names = [f.strip().lower() for f in fields]
     index = {}
     for col, name in enumerate(names):
         if name not in _KNOWN:
             raise ToolpathError(source, line, starts[col] + 1,
-                                f"unknown column {fields[col].strip()!r} (known: x, y, z, i, j, k, "
+                                f"unknown column {_shown(fields[col].strip())} (known: x, y, z, i, j, k, "
                                 "phi, theta, psi, feed, motion, torsion)")
         if name in index:
-            raise ToolpathError(source, line, starts[col] + 1, f"column {name!r} appears twice")
+            raise ToolpathError(source, line, starts[col] + 1, f"column {_shown(name)} appears twice")
         index[name] = col
     for name in ("x", "y", "z"):
         if name not in index:
@@ -100,12 +117,16 @@ class _RowParser:
         try:
             value = float(cell)
         except ValueError:
-            raise ToolpathError(self.source, lineno, col + 1, f"{cell!r} is not a number (column {name})") from None
-        if not math.isfinite(value):
-            raise ToolpathError(self.source, lineno, col + 1, f"{cell} is not a finite number (column {name})")
+            raise ToolpathError(self.source, lineno, col + 1, f"{_shown(cell)} is not a number (column {name})") from None
+        problem = usable(value)
+        if problem:
+            raise ToolpathError(self.source, lineno, col + 1, f"{cell} {problem} (column {name})")
         if name == "feed":
             if value <= 0:
                 raise ToolpathError(self.source, lineno, col + 1, f"feed must be positive, got {cell}")
+            problem = usable_feed(value)
+            if problem:
+                raise ToolpathError(self.source, lineno, col + 1, f"{cell} {problem}")
             self.feed_now = value
         return value
 
@@ -113,8 +134,10 @@ class _RowParser:
         h, columns = self.header, self.columns
         fields, starts = _split(text)
         if len(fields) != h.width:
-            raise ToolpathError(self.source, lineno, None,
-                                f"expected {h.width} fields as in the header (line {h.line}), got {len(fields)}")
+            col = len(text) + 1 if len(fields) < h.width else starts[h.width] + 1
+            raise ToolpathError(self.source, lineno, col,
+                                f"expected {h.width} fields as in the header (line {h.line}), got {len(fields)}"
+                                + _separator_hint(text))
         for name in h.numeric:
             col = h.index[name]
             columns[name].append(self.number(lineno, starts[col], name, fields[col].strip()))
@@ -127,7 +150,7 @@ class _RowParser:
             word = fields[motion].strip().lower()
             if word not in _MOTION:
                 raise ToolpathError(self.source, lineno, starts[motion] + 1,
-                                    f"motion must be cut, rapid, G1 or G0, got {fields[motion].strip()!r}")
+                                    f"motion must be cut, rapid, G1 or G0, got {_shown(fields[motion].strip())}")
             columns["rapid"].append(_MOTION[word])
         else:
             columns["rapid"].append(False)

@@ -4,6 +4,7 @@ No frames or units: values are as the file gives them."""
 
 from __future__ import annotations
 
+import math
 import os
 from array import array
 
@@ -12,6 +13,31 @@ import numpy as np
 from .. import store
 
 _DTYPES = {"d": np.float64, "b": np.int8, "q": np.int64}
+
+#: The largest magnitude a toolpath number may have, in any unit: beyond it a value is no
+#: coordinate, feed or angle of any machine (and would overflow what is computed from it).
+MAX_MAGNITUDE = 1e9
+#: The slowest feed read, per minute in any unit (slower is no machining feed, and a plan
+#: at it would take years).
+MIN_FEED = 1e-6
+
+
+def usable_feed(value: float) -> str | None:
+    """Why ``value`` is no usable feed, or None."""
+    problem = usable(value)
+    if problem is None and value < MIN_FEED:
+        return f"is not a feed (the feed must be at least {MIN_FEED:g} per minute)"
+    return problem
+
+
+def usable(value: float) -> str | None:
+    """Why ``value`` is no usable toolpath number (not finite, or beyond MAX_MAGNITUDE),
+    or None."""
+    if not math.isfinite(value):
+        return "is not a finite number"
+    if abs(value) > MAX_MAGNITUDE:
+        return f"is too large for a toolpath (magnitude over {MAX_MAGNITUDE:g})"
+    return None
 
 
 class Rows:

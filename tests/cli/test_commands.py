@@ -183,3 +183,30 @@ def test_a_tighter_angle_tolerance_is_held_and_reported(tmp_path):
     timing = json.loads(report.read_text())["timing"]
     assert 0 < timing["max_axis_deviation_deg"] <= 0.02
     assert f"{timing['blends']} corner(s) blended, {timing['stops']} stop(s) at corners" in result.output
+
+
+def test_three_axis_gcode_plans_with_the_tool_axis_it_is_given(tmp_path):
+    """pocket_3axis.nc (ISO G-code, arcs): with the tool vertical (the default) 69 of its
+    131 poses are outside the workspace; tilted 45 deg by --tool-axis it plans."""
+    vertical = run("check", SAMPLES / "pocket_3axis.nc")
+    assert vertical.exit_code == 1 and "131 poses (five-axis) on machine seed: 62 feasible, 69 infeasible" in vertical.output
+    log = tmp_path / "pocket.mcap"
+    tilted = run("plan", SAMPLES / "pocket_3axis.nc", "--tool-axis", "0.707107,0,0.707107", "-o", log,
+                 "--json", tmp_path / "pocket.json")
+    assert tilted.exit_code == 0, tilted.output
+    report = json.loads((tmp_path / "pocket.json").read_text())
+    assert report["poses"] == 131 and report["timing"]["max_tcp_deviation"] <= 1e-3
+    from pmcam.log import read_log
+    settings = json.loads(read_log(log).metadata["pmcam"]["settings"])
+    assert settings["format"] == "auto" and settings["tool_axis"] == [0.707107, 0.0, 0.707107]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--tool-axis", "0,0,0"], "Invalid value for '--tool-axis': expected three finite numbers I,J,K, not all 0, "
+                               "got '0,0,0'"),
+    (["--format", "dxf"], "Invalid value for '--format': 'dxf' is not one of 'auto', 'csv', 'apt', 'gcode', "
+                          "'sinumerik', 'heidenhain', 'fanuc', 'iso'."),
+])
+def test_bad_format_options_are_usage_errors(args, message):
+    result = run("check", SAMPLES / "pocket_3axis.nc", *args)
+    assert result.exit_code == 2 and message in result.output

@@ -48,7 +48,7 @@ def test_torsion_column_pins_the_torsion(tmp_path, seed):
     ("x,y,z,i,j,k,phi,theta,psi\n1,2,3,0,0,1,0,0,0\n", ":1:13: ",
      "both orientation forms given (i, j, k and phi, theta, psi): use one"),
     ("x,y,z\n1,2,3\n", ":1: ", "missing orientation columns: give i, j, k (tool axis) or phi, theta, psi"),
-    ("x,y,z,i,j,k\n1,2,3,0,0\n", ":2: ", "expected 6 fields as in the header (line 1), got 5"),
+    ("x,y,z,i,j,k\n1,2,3,0,0\n", ":2:10: ", "expected 6 fields as in the header (line 1), got 5"),
     ("x,y,z,i,j,k,motion\n1,2,3,0,0,1,fly\n", ":2:13: ", "motion must be cut, rapid, G1 or G0, got 'fly'"),
     ("x,y,z,i,j,k,colour\n", ":1:13: ", "unknown column 'colour'"),
     ("x,y,z,i,j,k,feed\n1,2,3,0,0,1,-5\n", ":2:13: ", "feed must be positive, got -5"),
@@ -71,8 +71,9 @@ def test_missing_and_binary_files(tmp_path, seed):
         read_toolpath(tmp_path / "nope.csv", seed)
     path = tmp_path / "bin.csv"
     path.write_bytes(b"x,y,z\n\xff\xfe\x00\n")
-    with pytest.raises(ToolpathError, match="not a text file"):
+    with pytest.raises(ToolpathError) as e:
         read_toolpath(path, seed)
+    assert str(e.value) == f"{path}:2:1: byte 0xff is not UTF-8 text (save the file as UTF-8)"
 
 
 APT = """$$ a comment
