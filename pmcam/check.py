@@ -1,8 +1,11 @@
 """``pmcam check``: every pose of a toolpath against every workspace constraint.
 
 A pose is feasible when some centre-limb angle (and, for five-axis input, some torsion
-within the limit) satisfies every constraint. The path is resolved (without baselines)
-and the rows its choice fails get a full-grid search; with ``all_rows`` every row does.
+within the limit) satisfies every constraint in the machine's working mode. By default
+each row is searched on its own (the coarse grid, then the finest for rows that miss
+by a little): the answer per row, at the kernel's speed. With ``path`` the path is also
+resolved (without baselines), which adds the continuity question (can one continuous
+choice hold every row, as ``plan`` needs) and reports the rows its choice fails.
 """
 
 from __future__ import annotations
@@ -13,8 +16,9 @@ import numpy as np
 
 from .inputs import InputOptions
 from .io import write_json
-from .report import check_report
-from .resolve import ResolutionSettings, StateSpace, resolve, search_rows
+from .report import check_report, plan_report, refusal_reason
+from .resolve import PathPoses, ResolutionSettings, StateSpace, resolve, search_rows
+from .resolve.diagnostics import feasible_rows
 
 
 @dataclass(frozen=True)
@@ -22,6 +26,7 @@ class CheckOptions:
     inputs: InputOptions = field(default_factory=InputOptions)
     resolution: ResolutionSettings = field(default_factory=ResolutionSettings)
     all_rows: bool = False                 # report every row, not only infeasible ones
+    path: bool = False                     # also resolve the path (continuity, as plan does)
     json: str | None = None                # write the report here
 
 
@@ -39,14 +44,28 @@ class CheckOutcome:
 def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
     """Check one toolpath; unusable input raises :class:`pmcam.errors.InputError`."""
     machine, toolpath = options.inputs.load(toolpath_path)
-    resolution = resolve(machine, toolpath, options.resolution, compare=False)
-    if options.all_rows:
-        settings = options.resolution
-        rows = search_rows(StateSpace(machine, resolution.path, settings), np.arange(len(toolpath)),
-                           StateSpace(machine, resolution.path, settings.finest(machine.geometry.r)))
+    settings = options.resolution
+    resolution = None
+    if options.path:
+        resolution = resolve(machine, toolpath, settings, compare=False)
+        path = resolution.path
+    else:
+        path = PathPoses(machine, toolpath)
+    if options.all_rows or resolution is None:
+        space, finest = StateSpace(machine, path, settings), StateSpace(machine, path, settings.finest(machine.geometry.r))
+        rows = np.arange(len(toolpath))
+        if not options.all_rows:          # rows shown feasible on a sparser grid need no full search
+            rows = rows[~feasible_rows(space, settings, rows)]
+        rows = search_rows(space, rows, finest)
+        if not options.all_rows:
+            rows = [r for r in rows if not r.feasible]
     else:
         rows = resolution.infeasible
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)
+    if resolution is not None:
+        report["path"] = {"followed": bool(resolution.ok), "reconfigurations": len(resolution.reconfigurations),
+                          "reason": None if resolution.ok else
+                          refusal_reason(plan_report(machine, toolpath, resolution))}
     if options.json:
         write_json(options.json, report)
     return CheckOutcome(report, machine, toolpath)

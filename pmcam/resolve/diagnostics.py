@@ -12,6 +12,8 @@ Angles rad (degrees in the metrics named ``_deg``), lengths in the machine unit.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .. import constraints
@@ -38,6 +40,33 @@ def _pick(grid, k: int, machine_mode: float):
                     np.where(np.isfinite(other).any(axis=1), other.argmax(axis=1),
                              grid.worst.reshape(k, -1).argmax(axis=1)))
     return feasible, modes, pick
+
+
+#: Grids the existence screen tries first, as multiples of the settings' steps (whole
+#: numbers, so that their states are states of the settings' grid too).
+SCREEN_FACTORS = (8, 4, 2)
+
+
+def feasible_rows(space: StateSpace, settings: ResolutionSettings, rows) -> np.ndarray:
+    """(len(rows),) True where some state of a grid SCREEN_FACTORS times sparser than
+    ``settings``' is feasible in the machine's mode: a proof that the row is feasible on
+    ``settings``' grid too (its states are among those), found for most rows of a real
+    path at a fraction of the full grid's work; False proves nothing."""
+    rows = np.asarray(rows, dtype=int)
+    found = np.zeros(len(rows), dtype=bool)
+    path = space.path
+    for factor in SCREEN_FACTORS:
+        sparse = StateSpace(space.machine, path, dataclasses.replace(
+            settings, alpha_step_deg=settings.alpha_step_deg * factor,
+            torsion_step_deg=settings.torsion_step_deg * factor))
+        todo = np.flatnonzero(~found)
+        for start in range(0, len(todo), SEARCH_BLOCK):
+            at = todo[start:start + SEARCH_BLOCK]
+            chunk = rows[at]
+            grid = sparse.grid(path.positions[chunk], path.rotations[chunk],
+                               None if path.pinned is None else path.pinned[chunk])
+            found[at] = np.isfinite(grid.score).reshape(len(chunk), -1).any(axis=1)
+    return found
 
 
 def search_rows(space: StateSpace, rows, finer: StateSpace | None = None) -> list[RowReport]:

@@ -42,27 +42,38 @@ FK_SLACK = 1e-6
 
 def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: int, keep=None):
     """Forward kinematics at every ``step``-th sample of a positioning move (warm-started
-    along it) and every workspace constraint there, and ``keep`` (platform poses (k, 6)
-    to (k,) bool) where given. Returns (ok, first failing sample, the constraint that
-    fails there)."""
+    along it, so one after another) and every workspace constraint there (all at once),
+    and ``keep`` (platform poses (k, 6) to (k,) bool) where given. Returns (ok, first
+    failing sample, the constraint that fails there)."""
     g = machine.geometry
     idx = np.unique(np.append(np.arange(0, len(samples.t), step), len(samples.t) - 1))
+    poses, alphas = np.empty((len(idx), 6)), np.empty(len(idx))
     guess = np.asarray(start_pose, dtype=float)
-    for i in idx:
+    lost = None                                  # (sample, reason) where FK does not converge
+    for n, i in enumerate(idx):
         frac = i / max(len(samples.t) - 1, 1)
         fk = forward_kinematics(g, samples.position[i:i + 1], guess)
         if not fk.converged[0]:
             # restart from the straight-line pose guess once before giving up
             fk = forward_kinematics(g, samples.position[i:i + 1], interpolate_pose(start_pose, end_pose, frac))
             if not fk.converged[0]:
-                return False, int(i), "forward kinematics: " + fk.reason[0]
-        guess = fk.poses[0]
-        result = evaluate_constraints(machine, fk.poses, fk.alphas[:, None])
-        if result.worst[0, 0] < -FK_SLACK:
-            v = result.violations(0, 0)
-            return False, int(i), v[0]["constraint"] if v else "?"
-        if keep is not None and not keep(fk.poses)[0]:
-            return False, int(i), "retract plane"
+                lost = (int(i), "forward kinematics: " + fk.reason[0])
+                poses, alphas, idx = poses[:n], alphas[:n], idx[:n]
+                break
+        guess = poses[n] = fk.poses[0]
+        alphas[n] = fk.alphas[0]
+    result = evaluate_constraints(machine, poses, alphas[:, None])
+    failing = result.worst[:, 0] < -FK_SLACK
+    if keep is not None and len(poses):
+        failing = failing | ~keep(poses)
+    if failing.any():
+        n = int(np.argmax(failing))
+        if result.worst[n, 0] < -FK_SLACK:
+            v = result.violations(n, 0)
+            return False, int(idx[n]), v[0]["constraint"] if v else "?"
+        return False, int(idx[n]), "retract plane"
+    if lost is not None:
+        return False, lost[0], lost[1]
     return True, None, None
 
 

@@ -210,3 +210,37 @@ def test_three_axis_gcode_plans_with_the_tool_axis_it_is_given(tmp_path):
 def test_bad_format_options_are_usage_errors(args, message):
     result = run("check", SAMPLES / "pocket_3axis.nc", *args)
     assert result.exit_code == 2 and message in result.output
+
+
+def _spiral_csv(tmp_path, peak_deg, n=800):
+    """tests/resolve/test_thin.py's passage as a CSV file: the tool axis over the centre
+    leaning from tilt 46 to ``peak_deg`` and back."""
+    import numpy as np
+    tilt = np.radians(46.0 + (peak_deg - 46.0) * np.sin(np.pi * np.linspace(0.0, 1.0, n)) ** 2)
+    rows = np.column_stack([np.zeros(n), np.zeros(n), np.full(n, 2.0), np.sin(tilt), np.zeros(n), np.cos(tilt)])
+    path = tmp_path / "spiral.csv"
+    np.savetxt(path, rows, fmt="%.9f", delimiter=",", header="x,y,z,i,j,k", comments="")
+    return path
+
+
+def test_check_answers_per_row_and_check_path_adds_the_continuity_question(tmp_path):
+    """reconfigure_6axis.csv: every row feasible on its own, and the path followed with
+    one reconfiguration; the closed passage at tilt 52.7: its rows 363-438 fail per row
+    already (feasible only in the other working mode), and --path says why it cannot be
+    followed."""
+    rows = run("check", SAMPLES / "reconfigure_6axis.csv")
+    assert rows.exit_code == 0 and "60 feasible, 0 infeasible" in rows.output and "path:" not in rows.output
+    whole = run("check", SAMPLES / "reconfigure_6axis.csv", "--path", "--json", tmp_path / "r.json")
+    assert whole.exit_code == 0, whole.output
+    assert f"path: {SAMPLES / 'reconfigure_6axis.csv'} can be followed, with 1 reconfiguration(s)" in whole.output
+    assert json.loads((tmp_path / "r.json").read_text())["path"] == {"followed": True, "reconfigurations": 1,
+                                                                     "reason": None}
+    spiral = _spiral_csv(tmp_path, 52.7)
+    per_row = run("check", spiral, "--json", tmp_path / "s.json")
+    assert per_row.exit_code == 1 and "724 feasible, 76 infeasible" in per_row.output
+    report = json.loads((tmp_path / "s.json").read_text())
+    assert [r["row"] for r in report["rows"]] == list(range(363, 439)) and "path" not in report
+    followed = run("check", spiral, "--path")
+    assert followed.exit_code == 1
+    assert (f"path: {spiral} cannot be followed: 76 of 800 poses cannot be made feasible on grids refined down "
+            "to 1.25 deg; 76 of them (rows 363-438) are feasible only in the other working mode") in followed.output

@@ -93,3 +93,23 @@ def test_a_band_moving_on_the_coarse_grid_is_followed_on_the_finer_lattice(shift
     ia, _, found_fine = dp(fine.astype(np.float64), through, np.ones(k), np.zeros(k - 1), np.zeros(k - 1),
                            2 * w, 2 * w, False)
     assert found and found_fine and np.all(ia % 2 == 0)
+
+
+@pytest.mark.parametrize("peak, infeasible", [(52.55, 0), (52.7, 76)])
+def test_the_sparse_screen_of_check_changes_no_rows_answer(seed, peak, infeasible):
+    """pmcam check proves most rows feasible on grids 8, 4 and 2 times sparser (their
+    states are states of the full grid) and searches only the rest in full: the same
+    infeasible rows as the full search of every row, the thin band's rows (feasible on
+    the 1.25 deg grid alone) among those searched."""
+    from pmcam.resolve import PathPoses, StateSpace, search_rows
+    from pmcam.resolve.diagnostics import feasible_rows
+    tp = spiral(peak)
+    settings = ResolutionSettings()
+    path = PathPoses(seed, tp)
+    space, finest = StateSpace(seed, path, settings), StateSpace(seed, path, settings.finest(seed.geometry.r))
+    rows = np.arange(len(tp))
+    full = [r.row for r in search_rows(space, rows, finest) if not r.feasible]
+    proved = feasible_rows(space, settings, rows)
+    screened = [r.row for r in search_rows(space, rows[~proved], finest) if not r.feasible]
+    assert screened == full and len(full) == infeasible
+    assert proved.sum() > 0.8 * len(tp) and not proved[400]          # the peak needs the fine grid
