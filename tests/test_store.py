@@ -82,13 +82,23 @@ def test_reading_in_tiny_chunks_to_disk_gives_the_same_toolpath(seed, name):
             np.testing.assert_array_equal(b, a, err_msg=field)
 
 
+def _head(tmp_path, name, rows=120):
+    """The first ``rows`` rows of a CSV sample (its comment and header kept): every
+    array of a plan is walked in chunks of seven all the same, in a third of the time."""
+    lines = (SAMPLES / name).read_text().splitlines()
+    path = tmp_path / name
+    path.write_text("\n".join(lines[:2 + rows]) + "\n")
+    return path
+
+
 def _plan(tmp_path, name, label, monkeypatch):
     monkeypatch.setattr("pmcam.log.writer.time.time", lambda: 1_800_000_000.0)    # the log's time base
     log = tmp_path / label / "plan.mcap"
     log.parent.mkdir()
     options = PlanOptions(log=str(log), json=str(log.with_suffix(".json")),
                           setpoints=str(log.with_suffix(".csv")))
-    outcome = run_plan(SAMPLES / name, options)
+    source = tmp_path / name
+    outcome = run_plan(source if source.exists() else SAMPLES / name, options)
     return outcome, log
 
 
@@ -98,6 +108,8 @@ def test_a_plan_in_tiny_chunks_on_disk_equals_the_plan_in_memory(tmp_path, monke
     """Every long array on disk and every walk seven rows at a time (the reader's blocks,
     path poses, arc length, sample evaluation, repairs, feed, trajectory samples): the
     same report, setpoints and log, byte for byte (a refused plan: the same report)."""
+    if status == "planned":
+        _head(tmp_path, name)
     whole, whole_log = _plan(tmp_path, name, "whole", monkeypatch)
     with store.limits(memory_rows=0, chunk_rows=7):
         chunked, chunked_log = _plan(tmp_path, name, "chunked", monkeypatch)

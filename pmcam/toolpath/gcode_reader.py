@@ -75,9 +75,9 @@ _REFUSED_IDENTS = {
     "RL": "cutter radius compensation", "RR": "cutter radius compensation", "CC": "a Heidenhain circle centre",
     "C": "a Heidenhain circle", "CR": "a Heidenhain circle", "CT": "a Heidenhain circle", "CP": "a Heidenhain helix",
     "RND": "a Heidenhain rounding", "CHF": "a Heidenhain chamfer", "APPR": "a Heidenhain approach",
-    "DEP": "a Heidenhain departure", "TRANS": "a frame shift", "ATRANS": "a frame shift", "ROT_": "a frame rotation",
+    "DEP": "a Heidenhain departure", "TRANS": "a frame shift", "ATRANS": "a frame shift", "ROT": "a frame rotation",
     "AROT": "a frame rotation", "SCALE": "a frame scaling", "MIRROR": "a frame mirror", "CIP": "a circle through a point",
-    "CT_": "a tangential circle", "POLY": "a polynomial", "BSPLINE": "a spline", "ASPLINE": "a spline",
+    "POLY": "a polynomial", "BSPLINE": "a spline", "ASPLINE": "a spline",
     "CSPLINE": "a spline", "CALL": "a subprogram call", "PLANE": "a tilted working plane",
     "FAUTO": "a feed from the tool table", "AUTO": "a feed from the tool table"}
 _REFUSED_G = {
@@ -177,7 +177,6 @@ class _State:
     feed: float = math.nan
     units: str | None = None
     vector_mode: str | None = None        # the dialect whose tool vectors are on, or None
-    dialect: str | None = None            # the first tool-vector dialect met
     moved: bool = False
     skipped: dict = field(default_factory=dict)
     unknown_start: list = field(default_factory=list)
@@ -260,8 +259,6 @@ class _Reader:
         """A tool-vector word of ``dialect``: allowed unless --format names another."""
         if self.only not in ("gcode", dialect):
             self.fail(lineno, col, f"{word} is a {dialect.capitalize()} word; the file is read as --format {self.only}")
-        if self.state.dialect is None:
-            self.state.dialect = dialect
 
     def file_scale(self) -> float:
         """File unit to machine unit, as far as the file has said."""
@@ -409,7 +406,7 @@ class _Reader:
         st = self.state
         target = list(st.position)
         centre, radius, vector, vector_col = [None] * 3, None, None, None
-        motion_given, moved, arc_words, switched_on = None, False, False, False
+        motion_given, moved, arc_words, switched_on, reference = None, False, False, False, False
         ijk = {}
         for t in toks:
             name = t.name
@@ -460,6 +457,7 @@ class _Reader:
                     self.fail(lineno, t.col, f"G{t.text} ({what}) is not understood by pmcam")
                 elif code in _SKIP_G:
                     self.skip(lineno, f"G{code}")
+                    reference = reference or code in ("28", "30", "53")
                 else:
                     self.fail(lineno, t.col, f"G{t.text} is not understood by pmcam")
             elif name == "M":
@@ -506,7 +504,7 @@ class _Reader:
             moved = moved or not switched_on          # (G43.5's own I J K set the first vector)
         if arc_words and not arc:
             self.fail(lineno, toks[0].col, "an arc centre or radius without G2 or G3")
-        if not moved:
+        if not moved or reference:          # (G28/G30's words are a via point, G53's machine coordinates)
             return
         if arc:
             self.arc_to(lineno, toks[0].col, target, centre, radius)
@@ -556,7 +554,7 @@ class _Reader:
         if st.skipped:
             total = sum(len(v) for v in st.skipped.values())
             words = ", ".join(f"{w} x{len(v)}" if len(v) > 1 else w for w, v in sorted(st.skipped.items()))
-            out.append(f"{self.source}: skipped {total} word(s) that do not move the machine ({words})")
+            out.append(f"{self.source}: skipped {total} word(s) that are no moves along the toolpath ({words})")
         if st.unknown_start:
             lines = st.unknown_start
             out.append(f"{self.source}:{lines[0]}: {len(lines)} rapid move(s) before X, Y and Z were all known "

@@ -48,8 +48,8 @@ def test_a_tool_vector_of_another_dialect_is_refused_under_a_named_format(seed):
 
 def test_skipped_words_are_counted_in_one_warning(seed):
     tp = read_toolpath(SAMPLES / "rapids_5axis_heidenhain.h", seed)
-    assert tp.warnings == (f"{SAMPLES / 'rapids_5axis_heidenhain.h'}: skipped 5 word(s) that do not move the "
-                           "machine (BLK FORM x2, FUNCTION TCPM, M5, TOOL CALL)",)
+    assert tp.warnings == (f"{SAMPLES / 'rapids_5axis_heidenhain.h'}: skipped 5 word(s) that are no moves along "
+                           "the toolpath (BLK FORM x2, FUNCTION TCPM, M5, TOOL CALL)",)
 
 
 def _on_circle(points, centre, radius):
@@ -107,6 +107,13 @@ def test_modal_words_units_comments_and_a_rapid_before_the_position_is_known(tmp
     np.testing.assert_array_equal(tp.lines, [5, 6, 7, 8])
     assert tp.warnings == (f"{path}:4: 1 rapid move(s) before X, Y and Z were all known (lines 4..4): the plan's "
                            "positioning move replaces them",)
+
+
+def test_a_return_to_reference_is_no_row_and_is_counted(tmp_path, seed):
+    path = write_file(tmp_path, "G21 G90\nG0 X0 Y0 Z2\nG28 G91 Z0\nG90 G1 X0.1 F20\nG53 G0 Z0\n", "ref.nc")
+    tp = read_toolpath(path, seed)
+    np.testing.assert_allclose(tp.positions, [[0.0, 0.0, 2.0], [0.1, 0.0, 2.0]])
+    assert tp.warnings == (f"{path}: skipped 2 word(s) that are no moves along the toolpath (G28, G53)",)
 
 
 def test_three_axis_code_takes_the_given_tool_axis(tmp_path, seed):
