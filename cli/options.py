@@ -39,6 +39,24 @@ units_option = click.option(
 toolpath_argument = click.argument("toolpath", type=click.Path(dir_okay=False))
 
 
+def _parse_start_time(ctx, param, value):
+    """--start-time: seconds since 1970, or an ISO 8601 date and time (UTC unless it says)."""
+    if value is None:
+        return None
+    import datetime
+    try:
+        return float(value)
+    except ValueError:
+        pass
+    try:
+        moment = datetime.datetime.fromisoformat(value)
+    except ValueError:
+        raise click.BadParameter(f"expected seconds since 1970 or an ISO 8601 date and time, got {value!r}") from None
+    if moment.tzinfo is None:
+        moment = moment.replace(tzinfo=datetime.timezone.utc)
+    return moment.timestamp()
+
+
 def _parse_axis(ctx, param, value):
     if value is None:
         return None
@@ -93,6 +111,10 @@ def timing_options(f):
                      help="Largest tool-axis deviation from the programmed path, deg.")(f)
     f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
                      show_default=True, help="Output samples per second.")(f)
+    f = click.option("--start-time", callback=_parse_start_time, metavar="TIME",
+                     help="The log's time base: seconds since 1970 or an ISO 8601 date and time (default: "
+                          "SOURCE_DATE_EPOCH where set, else now); the same input and options then give the "
+                          "same bytes.")(f)
     f = click.option("--log-rate", type=click.FloatRange(min=1, max=1000), default=default(L, "log_rate"),
                      show_default=True, help="Actuator states, frames and metrics logged per second.")(f)
     f = click.option("--retract", type=click.FloatRange(min=0, min_open=True), default=None,
@@ -123,6 +145,7 @@ def plan_options_from(kw: dict, **outputs):
     """PlanOptions from a command's keyword arguments (inputs, resolution and timing
     options) and the given output paths and command line."""
     from pmcam.log import LogSettings
+    from pmcam.log.writer import time_base
     from pmcam.plan import PlanOptions
     from pmcam.timing import TimingSettings
     resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
@@ -130,4 +153,5 @@ def plan_options_from(kw: dict, **outputs):
                             angle_tolerance=kw.pop("angle_tolerance"), rate=kw.pop("rate"))
     inputs = dataclasses.replace(inputs_from(kw), tolerance=timing.tolerance)
     return PlanOptions(inputs=inputs, resolution=resolution, timing=timing,
-                       logging=LogSettings(log_rate=kw.pop("log_rate")), **outputs)
+                       logging=LogSettings(log_rate=kw.pop("log_rate"), start_time=time_base(kw.pop("start_time")) / 1e9),
+                       **outputs)

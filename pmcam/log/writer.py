@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, store
+from ..errors import InputError
 from ..dexterity import dexterity_indices
 from ..frames import poses_to_transforms
 from ..io import atomic_output
@@ -37,6 +38,23 @@ class LogSettings:
     log_rate: float = 20.0       # Hz: /joints, /tf, /tcp, /metrics (an hour-long plan stays small)
     scene_rate: float = 10.0     # Hz: /scene, a viewer's frame rate
     path_points: int = 20_000    # the most toolpath points the /scene line shows
+    start_time: float | None = None   # s since the epoch of the log's first stamp (None: time_base())
+
+
+def time_base(start_time: float | None = None, environ=None) -> int:
+    """The log's first stamp, ns since the epoch, whole seconds: ``start_time`` (s) where
+    given, else the environment's SOURCE_DATE_EPOCH (the reproducible-builds convention:
+    the same input and options then give the same bytes), else the current time."""
+    import os
+    environ = os.environ if environ is None else environ
+    if start_time is not None:
+        return int(start_time) * 1_000_000_000
+    epoch = environ.get("SOURCE_DATE_EPOCH")
+    if epoch is not None:
+        if not epoch.strip().isdigit():
+            raise InputError(f"SOURCE_DATE_EPOCH must be a whole number of seconds since 1970, got {epoch!r}")
+        return int(epoch) * 1_000_000_000
+    return int(time.time()) * 1_000_000_000
 
 
 def sample_poses(machine: Machine, samples: Samples, resolution) -> tuple[np.ndarray, np.ndarray]:
@@ -126,11 +144,15 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
     from mcap.writer import CompressionType, IndexType, Writer
 
     log = log or LogSettings()
-    base = int(time.time()) * 1_000_000_000
+    base = time_base(log.start_time)
     scale = LENGTH_UNITS_M[machine.length_unit]          # machine unit to metres
     plan = logged_plan(machine, toolpath, resolution, timing.samples, base, log)
     scene_step = max(1, int(round(log.log_rate / log.scene_rate)))
-    streams = (messages.notices(plan.stamps[0], warnings, timing.notices), messages.joints(plan, scale),
+    worst = int(np.argmin(resolution.dex))
+    summary = (f"plan: {toolpath.source} on machine {machine.name}: {len(toolpath)} poses, cycle time "
+               f"{timing.cycle_time:.3f} s, minimum dexterity {float(resolution.dex[worst]):.4f} at row {worst + 1}")
+    timed = [(0.0, summary), *timing.notices, (timing.cycle_time, f"plan ends: back at rest after {timing.cycle_time:.3f} s")]
+    streams = (messages.notices(plan.stamps[0], warnings, sorted(timed, key=lambda n: n[0])), messages.joints(plan, scale),
                messages.frames(plan, machine, scale), messages.tcp(plan, scale), messages.metrics(plan),
                messages.scene(plan, machine, scale, scene_step))
     metadata = {"version": __version__, "machine": machine.name, "command": command,

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .. import store
 from ..errors import RefusedError
 from ..frames import wrap_angle
@@ -65,6 +67,9 @@ class _Plan:
         label = f"the positioning move from {source} to {target}"
         move, replaced, optimum = positioning(self.machine, *start, *end, self.settings,
                                               self.resolution.settings, label)
+        self.notices.append((self.elapsed(), f"{label} ({move.t[-1]:.3f} s" + (
+            ", through feasible poses: straight in joint space it would leave the workspace)" if replaced else
+            ", straight in joint space)")))
         self.parts.append(move)
         self.moves.append(MoveReport("positioning", from_row, to_row, float(move.t[-1]), optimum, replaced))
         if replaced:
@@ -107,6 +112,12 @@ class _Plan:
         share, reds = feed_report(timed)
         self.at_feed_time += share * timed.duration
         self.reductions.extend(reds)
+        start = self.elapsed() - float(timed.samples.t[-1])
+        rows = timed.samples.row
+        for red in merge_reductions(reds):           # each where its first row is cut
+            at = min(int(np.searchsorted(rows, red["first_row"], side="left")), len(rows) - 1)
+            self.notices.append((start + float(timed.samples.t[at]), f"rows {red['first_row'] + 1}-{red['last_row'] + 1}: "
+                                 f"the feed is reduced ({red['limit']})"))
 
     def at(self, row: int):
         r = self.resolution

@@ -172,30 +172,23 @@ def test_angle_tolerance_must_be_an_angle_above_zero_up_to_90_deg(value):
     assert result.exit_code == 2 and "Invalid value for '--angle-tolerance'" in result.output
 
 
-def test_a_tighter_angle_tolerance_is_held_and_reported(tmp_path):
-    """The raster's blends and stops within --angle-tolerance 0.02 deg: the JSON report's
-    largest tool-axis deviation is within it, and the terminal says how many corners
-    were blended."""
-    report = tmp_path / "r.json"
-    result = run("plan", SAMPLES / "raster_5axis.csv", "--angle-tolerance", "0.02", "-o", tmp_path / "r.mcap",
-                 "--json", report)
-    assert result.exit_code == 0, result.output
-    timing = json.loads(report.read_text())["timing"]
-    assert 0 < timing["max_axis_deviation_deg"] <= 0.02
-    assert f"{timing['blends']} corner(s) blended, {timing['stops']} stop(s) at corners" in result.output
-
-
-def test_three_axis_gcode_plans_with_the_tool_axis_it_is_given(tmp_path):
+def test_three_axis_gcode_plans_with_the_tool_axis_it_is_given_within_a_tighter_angle_tolerance(tmp_path):
     """pocket_3axis.nc (ISO G-code, arcs): with the tool vertical (the default) 69 of its
-    131 poses are outside the workspace; tilted 45 deg by --tool-axis it plans."""
+    131 poses are outside the workspace; tilted 45 deg by --tool-axis it plans, its
+    blends within --angle-tolerance 0.02 deg (0.024 deg at the default 0.1): the JSON
+    report's largest tool-axis deviation is within it, and the terminal says how many
+    corners were blended."""
     vertical = run("check", SAMPLES / "pocket_3axis.nc")
     assert vertical.exit_code == 1 and "131 poses (five-axis) on machine seed: 62 feasible, 69 infeasible" in vertical.output
     log = tmp_path / "pocket.mcap"
     tilted = run("plan", SAMPLES / "pocket_3axis.nc", "--tool-axis", "0.707107,0,0.707107", "-o", log,
-                 "--json", tmp_path / "pocket.json")
+                 "--json", tmp_path / "pocket.json", "--angle-tolerance", "0.02")
     assert tilted.exit_code == 0, tilted.output
     report = json.loads((tmp_path / "pocket.json").read_text())
-    assert report["poses"] == 131 and report["timing"]["max_tcp_deviation"] <= 1e-3
+    timing = report["timing"]
+    assert report["poses"] == 131 and timing["max_tcp_deviation"] <= 1e-3
+    assert 0 < timing["max_axis_deviation_deg"] <= 0.02 and timing["blends"] > 0
+    assert f"{timing['blends']} corner(s) blended, {timing['stops']} stop(s) at corners" in tilted.output
     from pmcam.log import read_log
     settings = json.loads(read_log(log).metadata["pmcam"]["settings"])
     assert settings["format"] == "auto" and settings["tool_axis"] == [0.707107, 0.0, 0.707107]
@@ -244,3 +237,30 @@ def test_check_answers_per_row_and_check_path_adds_the_continuity_question(tmp_p
     assert followed.exit_code == 1
     assert (f"path: {spiral} cannot be followed: 76 of 800 poses cannot be made feasible on grids refined down "
             "to 1.25 deg; 76 of them (rows 363-438) are feasible only in the other working mode") in followed.output
+
+
+def test_the_same_input_and_options_give_the_same_bytes(tmp_path, monkeypatch):
+    """With SOURCE_DATE_EPOCH (or --start-time) two runs write a byte-identical log,
+    report and setpoints file; the time base is the one given; a malformed
+    SOURCE_DATE_EPOCH is refused before any work (the reproducible-builds convention)."""
+    lines = (SAMPLES / "circle_6axis.csv").read_text().splitlines()
+    src = tmp_path / "arc.csv"
+    src.write_text("\n".join(lines[:62]) + "\n")
+    out = [tmp_path / "arc.mcap", tmp_path / "arc.json", tmp_path / "arc.csv.setpoints"]
+    args = ["plan", src, "-o", out[0], "--json", out[1], "--setpoints", out[2]]
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1800000000")
+    runs = []
+    for _ in range(2):
+        assert run(*args).exit_code == 0
+        runs.append([p.read_bytes() for p in out])
+    assert runs[0] == runs[1]
+    from pmcam.log import read_log
+    assert read_log(out[0]).metadata["pmcam"]["time_base_ns"] == "1800000000000000000"
+    assert read_log(out[0]).start_ns == 1_800_000_000 * 10 ** 9
+    assert run(*args, "--start-time", "2027-01-01T00:00:00Z").exit_code == 0
+    assert read_log(out[0]).metadata["pmcam"]["time_base_ns"] == str(1_798_761_600 * 10 ** 9)
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
+    bad = run(*args)
+    assert bad.exit_code == 2
+    assert bad.output.splitlines()[-1] == ("pmcam: error: SOURCE_DATE_EPOCH must be a whole number of seconds since "
+                                           "1970, got 'yesterday'")

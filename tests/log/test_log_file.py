@@ -153,3 +153,28 @@ def test_the_scene_shows_at_most_so_many_toolpath_points_with_every_rapid(seed):
     assert len(shown) <= 20 + 3 and shown[0] == 0 and shown[-1] == 122
     assert set(np.flatnonzero(tp.rapid)) <= set(shown)
     assert np.all(np.diff(shown) > 0) and np.max(np.diff(shown)) <= 7
+
+
+def test_log_tells_what_the_plan_did_in_time_order(plan_log):
+    """/log: the replaced moves' warnings, then the summary at the start (poses, cycle
+    time, minimum dexterity and its row, as the report gives them), each positioning move
+    as it starts, each range of reduced feed where it begins, and the end at the cycle time."""
+    with open(plan_log, "rb") as f:
+        logs = [(m.log_time, json.loads(m.data)) for _, _, m in make_reader(f).iter_messages(topics=["/log"])]
+    contents = read_log(plan_log)
+    cycle = float(contents.metadata["pmcam"]["cycle_time"])
+    start = int(contents.metadata["pmcam"]["time_base_ns"])
+    texts = [entry["message"] for _, entry in logs]
+    times = [t for t, _ in logs]
+    assert times == sorted(times) and times[0] == start and times[-1] == start + round(cycle * 1e9)
+    info = [(t, e["message"]) for t, e in logs if e["level"] == 2]
+    warnings = [e["message"] for _, e in logs if e["level"] == 3]
+    assert texts[:len(warnings)] == warnings
+    summary = info[0][1]
+    assert summary.startswith(f"plan: {SAMPLES / 'circle_6axis.csv'} on machine seed: 361 poses, cycle time {cycle:.3f} s, "
+                              "minimum dexterity ")
+    assert info[-1][1] == f"plan ends: back at rest after {cycle:.3f} s"
+    moves = [text for _, text in info if text.startswith("the positioning move")]
+    assert moves[0].startswith("the positioning move from the rest configuration to row 1 (")
+    assert moves[-1].startswith("the positioning move from row 361 to rest (")
+    assert any(text.startswith("rows ") and "the feed is reduced (" in text for _, text in info)
