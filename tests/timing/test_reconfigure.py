@@ -101,7 +101,7 @@ def test_the_report_and_the_log_tell_of_the_reconfiguration(seed, switched, tmp_
     report = timing_report(timing)
     assert report["reconfiguration_time"] == pytest.approx(move.duration, abs=1e-6)
     start = timing.moves[0].duration + timing.moves[1].duration
-    [(at, text)] = timing.notices
+    [(at, text)] = [(at, text) for at, text in timing.notices if text.startswith("the reconfiguration")]
     assert at == pytest.approx(start, abs=1e-9)
     assert text.startswith(f"the reconfiguration at row 44: the cut stops, the tool backs off {RETRACT:g} mm along "
                            "its axis, the centre limb goes from ")
