@@ -108,3 +108,14 @@ def test_the_log_uses_only_mcaps_public_api():
     for path in (PACKAGE / "log").rglob("*.py"):
         text = path.read_text()
         assert "_Writer__" not in text and "mcap.opcode" not in text and "mcap.records" not in text, path
+
+
+def test_the_install_lists_every_subpackage():
+    """setuptools installs only the packages pyproject.toml names: a subpackage left out
+    imports from a checkout but not from ``pip install .`` (pmcam.resolve was missing)."""
+    import tomllib
+    root = Path(__file__).parent.parent
+    listed = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    found = sorted(".".join(p.parent.relative_to(root).parts) for p in (root / "pmcam").rglob("__init__.py"))
+    assert sorted(n for n in listed if n.startswith("pmcam.") or n == "pmcam") == found
+    assert "pmcam_cli" in listed
