@@ -202,6 +202,7 @@ class KnotSummary:
     greedy: np.ndarray          # (K,) flat (torsion, alpha) cell of the best feasible state
     nearest: np.ndarray         # (K,) flat cell of the largest worst margin
     best_dex: np.ndarray        # (K,) best dexterity of any evaluated state (inf: none)
+    margin: np.ndarray          # (K,) the largest worst normalised margin (>= 0: feasible)
 
     @staticmethod
     def of(grid: StateGrid) -> "KnotSummary":
@@ -215,9 +216,10 @@ class KnotSummary:
             grid.taus, grid.circular_tau, np.isfinite(flat).any(axis=1),
             np.where(np.isfinite(best), best, np.nan), score.argmax(axis=1).astype(np.int32),
             flat.argmax(axis=1), grid.worst.reshape(k, -1).argmax(axis=1),
-            np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf))
+            np.where(evaluated, np.nanmax(np.where(np.isnan(dex), -1.0, dex), axis=1), np.inf),
+            grid.worst.reshape(k, -1).max(axis=1).astype(np.float64))
 
-    PER_KNOT = ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex")
+    PER_KNOT = ("feasible", "best_over_tau", "tau_at_alpha", "greedy", "nearest", "best_dex", "margin")
 
     @staticmethod
     def merged(k: int, parts: list[tuple[np.ndarray, "KnotSummary", np.ndarray]]) -> "KnotSummary":

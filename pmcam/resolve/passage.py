@@ -109,4 +109,4 @@ def upsampled_summary(summary: KnotSummary, taus_fine: np.ndarray, circular_tau:
         jt, ia = np.unravel_index(index, (pc, mc))
         return (jt * f) * mf + ia * f
     return KnotSummary(taus_fine, circular_tau, summary.feasible.copy(), best, tau_at, flat(summary.greedy),
-                       flat(summary.nearest), summary.best_dex.copy())
+                       flat(summary.nearest), summary.best_dex.copy(), summary.margin.copy())
