@@ -108,29 +108,6 @@ def _window(path: PathPoses, lo: int, hi: int, choice, margin: float) -> tuple[f
     return max(float(path.s[lo]), where[0] - margin), min(float(path.s[hi - 1]), where[1] + margin)
 
 
-#: Failing rows searched on the finest grid at once, and at most, the farthest from
-#: feasible first, when looking for one that no state holds (then no grid plans the segment).
-PROOF_BLOCK, PROOF_ROWS = 8, 64
-
-
-def _a_row_is_closed(levels: _Levels, lo: int, hi: int, choice) -> bool:
-    """Whether some row where the segment's choice fails has no feasible state on the
-    finest grid (searched on its own): no path through it exists, on any grid. The rows
-    that miss by most are tried first, a block at a time, PROOF_ROWS of them at most (a
-    thin passage's rows are all feasible there, and the search then costs that much)."""
-    s = levels.path.s[lo:hi]
-    rows = lo + np.unique(np.clip(np.searchsorted(s, choice.failing_s), 0, hi - lo - 1))
-    coarse = [r for r in search_rows(levels[0][0], rows) if not r.feasible]
-    if any(r.margin < -NEAR_MISS for r in coarse):
-        return True
-    order = [r.row for r in sorted(coarse, key=lambda r: r.margin)][:PROOF_ROWS]
-    finest = levels.finest()
-    for start in range(0, len(order), PROOF_BLOCK):
-        if not all(r.feasible for r in search_rows(finest, order[start:start + PROOF_BLOCK])):
-            return True
-    return False
-
-
 def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing):
     """Samples lo..hi-1 resolved on the settings' grid and, where that fails, on finer
     grids in turn (thin passages), each finer level only in a window around what the
@@ -150,17 +127,16 @@ def _resolve_thin(levels: _Levels, lo: int, hi: int, alpha_ends, passing):
         if choice.seg.failures == 0 or not choice.failing_s.size:
             break
         summary = choice.seg.summary
-        # a knot that misses by more than a finer grid finds, or a failing row that no state
-        # of the finest grid holds: the segment fails on every grid, and refining is in vain
-        # (unless a knot is singular: the finer levels' knots locate the singular crossing)
+        # a knot that misses by more than a finer grid finds (the bound of the row
+        # diagnostics): the segment fails on every grid, and refining is in vain (unless a
+        # knot is singular: the finer levels' knots locate the singular crossing)
         singular = bool((summary.best_dex[~summary.feasible] < SINGULAR_DEXTERITY).any())
-        hopeless = not singular and (bool((summary.margin[~summary.feasible] < -NEAR_MISS).any()) or (
-            level == 0 and len(levels) > 1 and _a_row_is_closed(levels, lo, hi, choice)))
+        hopeless = not singular and bool((summary.margin[~summary.feasible] < -NEAR_MISS).any())
         if hopeless:
             break
     if not level and not hopeless:
         return choice.seg, choice.alpha, choice.tau, None
-    if hopeless:                      # (shown on the finest grid, or beyond what it finds)
+    if hopeless:                      # (beyond what the finest grid finds)
         settings = levels[len(levels) - 1][1]
     record = {"finest_step_deg": max(settings.alpha_step_deg, settings.torsion_step_deg)}
     seg = choice.seg
