@@ -19,7 +19,8 @@ positions are refused naming file, line, column and the word; words that do not 
 machine (spindle, coolant, tool change, offsets) are skipped with one warning counting them.
 
 Values are kept in the file's unit and scaled to the machine's at the end, as the CSV
-and APT readers do; rows are 0-based, ``lines`` 1-based.
+and APT readers do; rows are 0-based, ``lines`` 1-based. The words and their tables are
+:mod:`pmcam.toolpath.gcode_words`, the arcs' chords :mod:`pmcam.toolpath.arcs`.
 """
 
 from __future__ import annotations
@@ -28,142 +29,16 @@ import math
 import re
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ..errors import ToolpathError
 from ..machine import Machine
+from .arcs import PLANES, arc_points, radius_centre
+from .gcode_words import (END_M, PROGRAM, REFUSED_G, REFUSED_IDENTS, REFUSED_M, REFUSED_START, ROTARY, SKIP_G,
+                          SKIP_IDENTS, SKIP_LINE, SKIP_M, SKIP_WORDS, UNITS_G, Token, tokens, word_code, word_value)
 from .model import Toolpath, unit_scale
-from .rows import Rows, converted, stacked, usable, usable_feed
+from .rows import Rows, converted, stacked, usable_feed
 
 #: G-code dialects (``--format``); "gcode" reads any of them.
 DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "iso")
-
-#: The largest angle one chord of an arc spans, deg, whatever the tolerance.
-ARC_MAX_STEP_DEG = 10.0
-
-_NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)"
-_TOKEN = re.compile(
-    rf"\s*(?:(?P<assign>[A-Z_][A-Z_]*\d*)\s*=\s*(?P<avalue>\S+?)(?=\s|$)"      # A3=0.5, R1=2
-    rf"|(?P<word>[A-Z]+)\s*(?P<number>{_NUMBER})"                          # X-1.5, G43.5, TX+0.1
-    rf"|(?P<ident>[A-Z_][A-Z0-9_]*)"                                      # TRAORI, LN, FMAX
-    rf"|(?P<other>\S))", re.IGNORECASE)
-_BLOCK_NUMBER = re.compile(r"\s*\d+(?=\s|$)")
-#: Whole lines that do not move the machine (Heidenhain tool calls, blank forms, TCPM
-#: switches, structure items), and the program's first and last line.
-_SKIP_LINE = re.compile(r"\s*(?:\d+\s+)?(?P<what>TOOL\s+CALL|TOOL\s+DEF|BLK\s+FORM|FUNCTION\s+TCPM|"
-                        r"FUNCTION\s+RESET\s+TCPM|\*)", re.IGNORECASE)
-#: Heidenhain blocks refused whole (their arguments are no G-code words).
-_REFUSED_START = re.compile(r"\s*(?:\d+\s+)?(?P<word>FN|CYCL|LBL|CALL|PLANE)\b", re.IGNORECASE)
-_PROGRAM = re.compile(r"\s*(?:\d+\s+)?(?P<end>BEGIN|END)\s+PGM\b(?:\s+\S+)?(?:\s+(?P<unit>MM|INCH)\b)?",
-                      re.IGNORECASE)
-
-_SKIP_G = {"4", "40", "43", "49", "54", "55", "56", "57", "58", "59", "54.1", "61", "61.1", "64", "641", "642",
-           "643", "644", "80", "98", "99", "17.1", "5.1", "8", "9", "60", "601", "602", "28", "30", "53",
-           "500", "153", "15", "69", "50.1", "13.1", "40.1", "43.4", "15.1"}
-_END_M = {"2", "30"}
-_SKIP_M = {"0", "1", "3", "4", "5", "6", "7", "8", "9", "10", "11", "12", "13", "17", "18", "19", "126",
-           "127", "128", "129", "140", "141", "144", "145", "148", "149"}
-_SKIP_WORDS = set("STDH")             # spindle speed, tool, tool offsets
-_SKIP_IDENTS = {"ORIWKS", "ORIMKS", "ORIVECT", "ORIAXES", "ORICONO", "ORIPLANE", "SOFT", "BRISK", "FFWON",
-                "FFWOF", "CFTCP", "CFC", "CFIN", "COMPOF", "COMPCAD", "COMPCURV", "STOPRE", "SUPA", "MSG",
-                "WORKPIECE", "UPATH", "SPATH", "DIAMOF", "STOP", "CYCLE832", "G642"}
-_REFUSED_IDENTS = {
-    "CYCL": "a Heidenhain cycle", "LBL": "a Heidenhain label (subprogram)", "FN": "a Heidenhain Q-parameter function",
-    "IF": "program logic", "WHILE": "program logic", "FOR": "program logic", "REPEAT": "program logic",
-    "GOTO": "a jump", "GOTOF": "a jump", "GOTOB": "a jump", "GOTOC": "a jump", "DEF": "a variable definition",
-    "PROC": "a subprogram", "MCALL": "a modal subprogram call", "EXTCALL": "a subprogram call",
-    "RL": "cutter radius compensation", "RR": "cutter radius compensation", "CC": "a Heidenhain circle centre",
-    "C": "a Heidenhain circle", "CR": "a Heidenhain circle", "CT": "a Heidenhain circle", "CP": "a Heidenhain helix",
-    "RND": "a Heidenhain rounding", "CHF": "a Heidenhain chamfer", "APPR": "a Heidenhain approach",
-    "DEP": "a Heidenhain departure", "TRANS": "a frame shift", "ATRANS": "a frame shift", "ROT": "a frame rotation",
-    "AROT": "a frame rotation", "SCALE": "a frame scaling", "MIRROR": "a frame mirror", "CIP": "a circle through a point",
-    "POLY": "a polynomial", "BSPLINE": "a spline", "ASPLINE": "a spline",
-    "CSPLINE": "a spline", "CALL": "a subprogram call", "PLANE": "a tilted working plane",
-    "FAUTO": "a feed from the tool table", "AUTO": "a feed from the tool table"}
-_REFUSED_G = {
-    "41": "cutter radius compensation", "42": "cutter radius compensation", "41.2": "cutter radius compensation",
-    "42.2": "cutter radius compensation", "73": "a canned cycle", "74": "a canned cycle", "76": "a canned cycle",
-    "65": "a macro call", "66": "a macro call", "66.1": "a macro call", "67": "a macro call", "68": "a coordinate rotation",
-    "68.2": "a tilted work plane", "51": "scaling", "51.1": "mirroring", "52": "a local coordinate shift",
-    "92": "a position preset", "93": "inverse-time feed", "95": "feed per revolution", "16": "polar coordinates",
-    "10": "data setting", "12.1": "polar interpolation", "7.1": "cylindrical interpolation", "5": "high-speed mode"}
-_REFUSED_M = {"98": "a subprogram call", "99": "a subprogram return", "198": "a subprogram call"}
-_ROTARY = set("ABCUVW")
-_UNITS_G = {"20": "in", "70": "in", "700": "in", "21": "mm", "71": "mm", "710": "mm"}
-
-
-@dataclass(frozen=True)
-class _Token:
-    kind: str            # "word", "assign" or "ident"
-    name: str            # upper case
-    text: str            # the number or assigned value as written
-    col: int             # 1-based column
-
-
-def _strip_comments(source, lineno, text: str) -> str:
-    """The line with ( .. ) and ; comments blanked (columns kept)."""
-    out, depth, opened = [], 0, 0
-    for col, ch in enumerate(text):
-        if depth == 0 and ch == ";":
-            break
-        if ch == "(":
-            if depth == 0:
-                opened = col
-            depth += 1
-            out.append(" ")
-        elif ch == ")" and depth:
-            depth -= 1
-            out.append(" ")
-        else:
-            out.append(" " if depth else ch)
-    if depth:
-        raise ToolpathError(source, lineno, opened + 1, "a comment '(' is not closed on its line")
-    return "".join(out)
-
-
-def tokens(source: str, lineno: int, text: str) -> list[_Token]:
-    """The words of one G-code line (comments cut, a leading block number dropped)."""
-    text = _strip_comments(source, lineno, text)
-    pos = 0
-    m = _BLOCK_NUMBER.match(text)
-    if m:
-        pos = m.end()
-    out = []
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if m is None or m.end() == pos:          # (only trailing blanks are left)
-            break
-        col = m.start() + len(m.group(0)) - len(m.group(0).lstrip()) + 1
-        if m.group("assign"):
-            out.append(_Token("assign", m.group("assign").upper(), m.group("avalue"), col))
-        elif m.group("word"):
-            out.append(_Token("word", m.group("word").upper(), m.group("number"), col))
-        elif m.group("ident"):
-            out.append(_Token("ident", m.group("ident").upper(), "", col))
-        else:
-            ch = m.group("other")
-            what = {"#": "a macro variable (#)", "/": "a block-delete slash", "[": "an expression",
-                    "=": "an assignment"}.get(ch, f"the character {ch!r}")
-            raise ToolpathError(source, lineno, col, f"{what} is not understood by pmcam's G-code reader")
-        pos = m.end()
-    return out
-
-
-def _code(text: str) -> str:
-    """A G or M number as a code: G01 -> "1", G43.50 -> "43.5"."""
-    value = float(text)
-    return str(int(value)) if value == int(value) else repr(value)
-
-
-def _number(source, lineno, tok: _Token) -> float:
-    try:
-        value = float(tok.text)
-    except ValueError:
-        raise ToolpathError(source, lineno, tok.col, f"{tok.name}={tok.text} is not a number") from None
-    problem = usable(value)
-    if problem:
-        raise ToolpathError(source, lineno, tok.col, f"{tok.name}{tok.text} {problem}")
-    return value
 
 
 @dataclass
@@ -180,57 +55,6 @@ class _State:
     moved: bool = False
     skipped: dict = field(default_factory=dict)
     unknown_start: list = field(default_factory=list)
-
-
-_PLANES = {"17": (0, 1, 2), "18": (2, 0, 1), "19": (1, 2, 0)}     # (u, v, normal) axis indices
-
-
-def arc_points(start, end, centre, plane: str, clockwise: bool, tolerance: float, full: bool):
-    """(m, 3) points of an arc after ``start`` up to ``end`` (exact), (3,) each: centre
-    (3,) in the plane (its normal component ignored), the normal coordinate linear in the
-    angle (a helix), the radius linear from start to end; chords with sagitta within
-    ``tolerance`` and at most ARC_MAX_STEP_DEG each."""
-    u, v, w = _PLANES[plane]
-    r0 = math.hypot(start[u] - centre[u], start[v] - centre[v])
-    r1 = math.hypot(end[u] - centre[u], end[v] - centre[v])
-    a0 = math.atan2(start[v] - centre[v], start[u] - centre[u])
-    a1 = math.atan2(end[v] - centre[v], end[u] - centre[u])
-    sweep = (a0 - a1) % (2 * math.pi) if clockwise else (a1 - a0) % (2 * math.pi)
-    if full and sweep < 1e-12:
-        sweep = 2 * math.pi
-    sweep = -sweep if clockwise else sweep
-    r = max(r0, r1)
-    step = math.radians(ARC_MAX_STEP_DEG)
-    if tolerance < r:
-        step = min(step, 2 * math.acos(1 - tolerance / r))
-    m = max(1, math.ceil(abs(sweep) / step - 1e-12))
-    f = np.arange(1, m + 1) / m
-    radius = r0 + (r1 - r0) * f
-    out = np.empty((m, 3))
-    out[:, u] = centre[u] + radius * np.cos(a0 + sweep * f)
-    out[:, v] = centre[v] + radius * np.sin(a0 + sweep * f)
-    out[:, w] = start[w] + (end[w] - start[w]) * f
-    out[-1] = end
-    return out
-
-
-def radius_centre(source, lineno, col, start, end, plane: str, clockwise: bool, radius: float):
-    """The centre (3,) of an arc given by its radius (R > 0: at most a half circle,
-    R < 0: more), in the plane."""
-    u, v, _ = _PLANES[plane]
-    du, dv = end[u] - start[u], end[v] - start[v]
-    chord = math.hypot(du, dv)
-    if chord < 1e-12:
-        raise ToolpathError(source, lineno, col, "an arc given by R cannot be a full circle: give I, J, K")
-    if chord > 2 * abs(radius) * (1 + 1e-9):
-        raise ToolpathError(source, lineno, col, f"R{radius:g} is shorter than half the chord ({chord / 2:.6g})")
-    h = math.sqrt(max(radius * radius - chord * chord / 4, 0.0))
-    # to the left of the chord for a counter-clockwise arc of at most 180 deg
-    side = (1 if not clockwise else -1) * (1 if radius > 0 else -1)
-    centre = list(start)
-    centre[u] = start[u] + du / 2 - side * h * dv / chord
-    centre[v] = start[v] + dv / 2 + side * h * du / chord
-    return centre
 
 
 class _Reader:
@@ -278,22 +102,22 @@ class _Reader:
 
     # ---- one line
     def line(self, lineno: int, text: str):
-        program = _PROGRAM.match(text)
+        program = PROGRAM.match(text)
         if program:
             if program.group("end").upper() == "END":
                 self.ended = True
             elif program.group("unit"):
                 self.set_units(lineno, program.start("unit") + 1, "mm" if program.group("unit").upper() == "MM" else "in")
             return
-        skipped = _SKIP_LINE.match(text)
+        skipped = SKIP_LINE.match(text)
         if skipped:
             if skipped.group("what") != "*":
                 self.skip(lineno, " ".join(skipped.group("what").upper().split()))
             return
-        refused = _REFUSED_START.match(text)
+        refused = REFUSED_START.match(text)
         if refused:
             word = refused.group("word").upper()
-            self.fail(lineno, refused.start("word") + 1, f"{word} ({_REFUSED_IDENTS[word]}) is not understood by pmcam")
+            self.fail(lineno, refused.start("word") + 1, f"{word} ({REFUSED_IDENTS[word]}) is not understood by pmcam")
         toks = tokens(self.source, lineno, text)
         if not toks:
             return
@@ -301,7 +125,7 @@ class _Reader:
             return self.heidenhain_move(lineno, toks)
         self.iso_line(lineno, toks)
 
-    def keyword(self, lineno, t: _Token):
+    def keyword(self, lineno, t: Token):
         """A word of letters (and a number) that is not an address: a switch that is
         understood, skipped or refused."""
         st, name = self.state, t.name
@@ -311,10 +135,10 @@ class _Reader:
             st.vector_mode = "sinumerik"
         elif full == "TRAFOOF":
             st.vector_mode = None
-        elif full in _SKIP_IDENTS:
+        elif full in SKIP_IDENTS:
             self.skip(lineno, full)
-        elif name in _REFUSED_IDENTS:
-            self.fail(lineno, t.col, f"{full} ({_REFUSED_IDENTS[name]}) is not understood by pmcam")
+        elif name in REFUSED_IDENTS:
+            self.fail(lineno, t.col, f"{full} ({REFUSED_IDENTS[name]}) is not understood by pmcam")
         elif re.fullmatch(r"CYCLE|POCKET|SLOT|HOLES|LONGHOLE|CYCL\w*", name):
             self.fail(lineno, t.col, f"{full} (a cycle) is not understood by pmcam")
         else:
@@ -327,7 +151,7 @@ class _Reader:
         st.units = unit
 
     def coordinate(self, lineno, tok, axis_index, values, incremental):
-        v = _number(self.source, lineno, tok)
+        v = word_value(self.source, lineno, tok)
         base = self.state.position[axis_index]
         if incremental:
             if math.isnan(base):
@@ -349,9 +173,9 @@ class _Reader:
                 if toks[0].name != "LN":
                     self.fail(lineno, t.col, f"{t.name} (a tool vector) goes with LN, not L")
                 vector = vector or [0.0, 0.0, 0.0]
-                vector["XYZ".index(t.name[-1])] = _number(self.source, lineno, t)
+                vector["XYZ".index(t.name[-1])] = word_value(self.source, lineno, t)
             elif t.kind == "word" and t.name in ("NX", "NY", "NZ"):
-                _number(self.source, lineno, t)
+                word_value(self.source, lineno, t)
             elif t.kind == "word" and t.name == "F":
                 self.set_feed(lineno, t)
             elif t.kind == "ident" and t.name == "FMAX":
@@ -360,7 +184,7 @@ class _Reader:
                 self.m_word(lineno, t)
             elif t.kind == "word" and t.name == "R" and float(t.text) == 0:
                 pass                                      # R0: no radius compensation
-            elif t.kind == "word" and t.name in _ROTARY:
+            elif t.kind == "word" and t.name in ROTARY:
                 self.rotary(lineno, t)
             elif t.kind == "ident" or len(t.name) > 1:
                 self.keyword(lineno, t)
@@ -373,7 +197,7 @@ class _Reader:
             self.move_to(lineno, toks[0].col, target, rapid)
 
     def set_feed(self, lineno, tok):
-        f = _number(self.source, lineno, tok)
+        f = word_value(self.source, lineno, tok)
         if f <= 0:
             self.fail(lineno, tok.col, f"the feed must be positive, got F{tok.text}")
         if usable_feed(f):
@@ -392,12 +216,12 @@ class _Reader:
                                    "G43.5 with I J K)")
 
     def m_word(self, lineno, tok):
-        code = _code(tok.text)
-        if code in _END_M:
+        code = word_code(tok.text)
+        if code in END_M:
             self.ended = True
-        elif code in _REFUSED_M:
-            self.fail(lineno, tok.col, f"M{tok.text} ({_REFUSED_M[code]}) is not understood by pmcam")
-        elif code in _SKIP_M:
+        elif code in REFUSED_M:
+            self.fail(lineno, tok.col, f"M{tok.text} ({REFUSED_M[code]}) is not understood by pmcam")
+        elif code in SKIP_M:
             self.skip(lineno, f"M{code}")
         else:
             self.fail(lineno, tok.col, f"M{tok.text} is not understood by pmcam")
@@ -419,7 +243,7 @@ class _Reader:
                         self.fail(lineno, t.col, f"{name}= (a tool vector) needs TRAORI on")
                     vector = vector or [0.0, 0.0, 0.0]
                     vector_col = vector_col or t.col
-                    vector["ABC".index(name[0])] = _number(self.source, lineno, t)
+                    vector["ABC".index(name[0])] = word_value(self.source, lineno, t)
                 elif name in ("X", "Y", "Z"):
                     self.coordinate(lineno, t, "XYZ".index(name), target, st.incremental)
                     moved = True
@@ -428,18 +252,18 @@ class _Reader:
                 elif name in ("CR", "AR"):
                     if name == "AR":
                         self.fail(lineno, t.col, "AR= (an arc by its angle) is not understood by pmcam")
-                    radius, arc_words = _number(self.source, lineno, t), True
+                    radius, arc_words = word_value(self.source, lineno, t), True
                 else:
                     self.fail(lineno, t.col, f"{name}={t.text} (a variable or an address pmcam does not know) "
                                              "is not understood by pmcam")
             elif name == "G":
-                code = _code(t.text)
+                code = word_code(t.text)
                 if code in ("0", "1", "2", "3"):
                     motion_given = code
                 elif code in ("17", "18", "19"):
                     st.plane = code
-                elif code in _UNITS_G:
-                    self.set_units(lineno, t.col, _UNITS_G[code])
+                elif code in UNITS_G:
+                    self.set_units(lineno, t.col, UNITS_G[code])
                 elif code == "94":
                     pass                                  # feed per minute, as pmcam reads F
                 elif code == "90":
@@ -451,11 +275,11 @@ class _Reader:
                     st.vector_mode, switched_on = "fanuc", True
                 elif code == "49":
                     st.vector_mode = None
-                elif code in _REFUSED_G or (code.split(".")[0].isdigit() and 73 <= int(code.split(".")[0]) <= 89
+                elif code in REFUSED_G or (code.split(".")[0].isdigit() and 73 <= int(code.split(".")[0]) <= 89
                                             and code != "80"):
-                    what = _REFUSED_G.get(code, "a canned cycle")
+                    what = REFUSED_G.get(code, "a canned cycle")
                     self.fail(lineno, t.col, f"G{t.text} ({what}) is not understood by pmcam")
-                elif code in _SKIP_G:
+                elif code in SKIP_G:
                     self.skip(lineno, f"G{code}")
                     reference = reference or code in ("28", "30", "53")
                 else:
@@ -470,14 +294,14 @@ class _Reader:
             elif name in ("I", "J", "K"):
                 ijk[name] = t
             elif name == "R":
-                radius, arc_words = _number(self.source, lineno, t), True
+                radius, arc_words = word_value(self.source, lineno, t), True
             elif name == "F":
                 self.set_feed(lineno, t)
             elif name == "L":
                 self.fail(lineno, t.col, f"L{t.text} (a subprogram call) is not understood by pmcam")
-            elif name in _ROTARY:
+            elif name in ROTARY:
                 self.rotary(lineno, t)
-            elif name in _SKIP_WORDS:
+            elif name in SKIP_WORDS:
                 self.skip(lineno, name)
             elif name == "P" or name == "Q":
                 self.fail(lineno, t.col, f"{name}{t.text} (a cycle or subprogram parameter) is not understood by pmcam")
@@ -489,13 +313,13 @@ class _Reader:
         if ijk:
             first_col = min(t.col for t in ijk.values())
             if st.vector_mode == "fanuc" and not arc:
-                vector = [_number(self.source, lineno, ijk[n]) if n in ijk else 0.0 for n in "IJK"]
+                vector = [word_value(self.source, lineno, ijk[n]) if n in ijk else 0.0 for n in "IJK"]
                 vector_col = first_col
             elif arc:
                 if st.vector_mode == "fanuc":
                     self.fail(lineno, first_col, "an arc under G43.5, where I, J, K are the tool vector: give R")
                 for n, tok in ijk.items():
-                    centre["IJK".index(n)] = _number(self.source, lineno, tok)
+                    centre["IJK".index(n)] = word_value(self.source, lineno, tok)
                 arc_words = True
             else:
                 self.fail(lineno, first_col, "I, J, K outside an arc (G2/G3) and without G43.5 are not understood")
@@ -530,7 +354,7 @@ class _Reader:
         if any(math.isnan(v) for v in start + target):
             self.fail(lineno, col, "an arc before the X, Y and Z positions are known")
         clockwise = st.motion == "2"
-        u, v, _ = _PLANES[st.plane]
+        u, v, _ = PLANES[st.plane]
         if radius is not None:
             c = radius_centre(self.source, lineno, col, start, target, st.plane, clockwise, radius)
         else:

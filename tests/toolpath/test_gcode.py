@@ -8,7 +8,7 @@ import pytest
 
 from pmcam.errors import ToolpathError
 from pmcam.toolpath import detect_format, read_toolpath
-from pmcam.toolpath.gcode_reader import arc_points
+from pmcam.toolpath.arcs import arc_points
 
 from conftest import SAMPLES, write_file
 
