@@ -51,16 +51,14 @@ def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
         path = resolution.path
     else:
         path = PathPoses(machine, toolpath)
-    if options.all_rows or resolution is None:
+    if resolution is not None and not options.all_rows:
+        rows = resolution.infeasible
+    else:
         space, finest = StateSpace(machine, path, settings), StateSpace(machine, path, settings.finest(machine.geometry.r))
         rows = np.arange(len(toolpath))
         if not options.all_rows:          # rows shown feasible on a sparser grid need no full search
             rows = rows[~feasible_rows(space, settings, rows)]
         rows = search_rows(space, rows, finest)
-        if not options.all_rows:
-            rows = [r for r in rows if not r.feasible]
-    else:
-        rows = resolution.infeasible
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)
     if resolution is not None:
         report["path"] = {"followed": bool(resolution.ok), "reconfigurations": len(resolution.reconfigurations),

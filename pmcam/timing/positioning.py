@@ -62,9 +62,11 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
                 break
         guess = poses[n] = fk.poses[0]
         alphas[n] = fk.alphas[0]
+    if not len(poses):                           # (forward kinematics lost at the first sample)
+        return False, lost[0], lost[1]
     result = evaluate_constraints(machine, poses, alphas[:, None])
     failing = result.worst[:, 0] < -FK_SLACK
-    if keep is not None and len(poses):
+    if keep is not None:
         failing = failing | ~keep(poses)
     if failing.any():
         n = int(np.argmax(failing))
