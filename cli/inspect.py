@@ -1,5 +1,7 @@
 """``pmcam inspect LOG.mcap``: what a plan's log holds; one topic exported as CSV."""
 
+from pathlib import Path
+
 import click
 
 
@@ -8,8 +10,12 @@ import click
 @click.option("--topic", help="A topic to export (with --csv), e.g. /joints.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), help="Write the topic's fields as CSV columns.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Plot the plan (PNG).")
+@click.option("--scene", "scene_path", type=click.Path(dir_okay=False),
+              help="Render one frame of the /scene (PNG, isometric view).")
+@click.option("--at", "at", type=float, default=None, metavar="SECONDS",
+              help="The time of the --scene frame, seconds from the log's start (default: the least dexterity).")
 @click.option("-m", "--machine", default=None, help="Machine for the limits in --plot (default: the log's).")
-def command(log, topic, csv_path, plot_path, machine):
+def command(log, topic, csv_path, plot_path, scene_path, at, machine):
     """Summarise LOG: duration, topics and message counts, cycle time, minimum dexterity and
     where, and the plan's warnings."""
     from pmcam.errors import InputError
@@ -25,8 +31,8 @@ def command(log, topic, csv_path, plot_path, machine):
     click.echo(f"command: {meta.get('command', '?')}")
     for name, (schema, count) in sorted(contents.topics.items()):
         click.echo(f"  {name:<10} {schema:<24} {count:>8} messages")
+    worst, where = None, None
     if "/metrics" in contents.topics:
-        worst, where = None, None
         for t, m in iter_messages(log, "/metrics"):
             if m.get("cutting"):
                 value = min(m["kappa_v"], m["kappa_w"])
@@ -35,6 +41,7 @@ def command(log, topic, csv_path, plot_path, machine):
         if worst is not None:
             click.echo(f"minimum dexterity min(kappa_v, kappa_w) {worst:.3f} at row {where[1]}, "
                        f"t = {(where[0] - contents.start_ns) / 1e9:.3f} s")
+    scene_ns = contents.end_ns if worst is None else where[0]
     warnings = [m["message"] for _, m in iter_messages(log, "/log")] if "/log" in contents.topics else []
     click.echo(f"warnings: {len(warnings)}")
     for w in warnings:
@@ -55,3 +62,11 @@ def command(log, topic, csv_path, plot_path, machine):
         from pmcam.plots import plan_plot_from_log
         from pmcam.rest import load_machine
         plan_plot_from_log(log, load_machine(machine or meta.get("machine", "seed")), plot_path)
+    if scene_path:
+        from pmcam.log.reader import scene_at
+        from pmcam.plots import scene_picture
+        ns = scene_ns if at is None else contents.start_ns + int(round(at * 1e9))
+        state = scene_at(log, min(max(ns, contents.start_ns), contents.end_ns))
+        seconds = (state.ns - contents.start_ns) / 1e9
+        scene_picture(state, scene_path, f"{Path(log).name} at t = {seconds:.3f} s")
+        click.echo(f"wrote the scene at t = {seconds:.3f} s to {scene_path}")

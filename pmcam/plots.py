@@ -144,3 +144,87 @@ def plan_plot_from_log(log_path, machine, path) -> None:
     axes[4].legend(fontsize=8)
     fig.tight_layout()
     _save(fig, path)
+
+
+def _cylinder_mesh(size, facets=12):
+    """(2 * facets, 3) points of a cylinder's side in its own frame, and its quads."""
+    a = np.linspace(0, 2 * np.pi, facets, endpoint=False)
+    ring = np.column_stack([np.cos(a) * size["x"] / 2, np.sin(a) * size["y"] / 2, np.zeros(facets)])
+    points = np.vstack([ring - [0, 0, size["z"] / 2], ring + [0, 0, size["z"] / 2]])
+    quads = [[i, (i + 1) % facets, facets + (i + 1) % facets, facets + i] for i in range(facets)]
+    caps = [list(range(facets)), list(range(facets, 2 * facets))]
+    return points, quads + caps
+
+
+def _cube_mesh(size):
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    points = corners * [size["x"], size["y"], size["z"]]
+    faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
+    return points, faces
+
+
+def scene_picture(state, path, title: str = "") -> None:
+    """One frame of a log's /scene (a :class:`pmcam.log.reader.SceneState`) in an isometric
+    view, each entity placed by its frame at that time; lengths in metres. PNG at ``path``."""
+    plt = _pyplot()
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from .log.reader import pose_matrix
+
+    fig = plt.figure(figsize=(8, 8), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    ax.set_proj_type("ortho")
+    ax.view_init(elev=35.264, azim=-45)
+    every = []
+
+    def place(frame, pose, points):
+        m = frame @ pose_matrix(pose)
+        out = points @ m[:3, :3].T + m[:3, 3]
+        every.append(out)
+        return out
+
+    def rgba(c):
+        return (c["r"], c["g"], c["b"], c["a"])
+
+    for ident in sorted(state.entities):
+        e = state.entities[ident]
+        frame = state.frames.get(e["frame_id"], np.eye(4))
+        polys, colours = [], []
+        for kind, mesh in (("cylinders", _cylinder_mesh), ("cubes", _cube_mesh)):
+            for p in e[kind]:
+                points, faces = mesh(p["size"])
+                points = place(frame, p["pose"], points)
+                polys += [points[f] for f in faces]
+                colours += [rgba(p["color"])] * len(faces)
+        if polys:
+            ax.add_collection3d(Poly3DCollection(polys, facecolors=colours, edgecolors="none"))
+        for p in e["spheres"]:
+            centre = place(frame, p["pose"], np.zeros((1, 3)))
+            ax.scatter(*centre.T, s=30, color=[rgba(p["color"])], depthshade=False)
+        for line in e["lines"]:
+            points = place(frame, line["pose"], np.array([[q["x"], q["y"], q["z"]] for q in line["points"]]).reshape(-1, 3))
+            if line["type"] == 1 and len(points):
+                points = np.vstack([points, points[:1]])
+            if line["colors"]:
+                cs = [rgba(c) for c in line["colors"]] + ([rgba(line["colors"][0])] if line["type"] == 1 else [])
+                ax.scatter(*points.T, s=4, color=cs, depthshade=False)
+            ax.plot(*points.T, color=rgba(line["color"]), lw=max(0.5, line["thickness"] / 2))
+    unit = "m"
+    if every:
+        pts = np.vstack(every)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        half = (hi - lo).max() / 2
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), (lo + hi) / 2):
+            setter(c - half, c + half)
+        ax.set_box_aspect((1, 1, 1))
+        if half < 0.5:                       # a small machine: ticks in mm
+            unit = "mm"
+            from matplotlib.ticker import FuncFormatter
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v * 1000:g}"))
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    ax.set_zlabel(f"z ({unit})")
+    ax.set_title(title)
+    fig.tight_layout()
+    _save(fig, path)

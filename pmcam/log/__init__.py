@@ -1,10 +1,11 @@
 """MCAP logs of plans, replayable in Foxglove (spec/interfaces.md, "Logs").
 
 :mod:`~pmcam.log.messages` builds the messages from the plan's arrays at the logged
-samples, :mod:`~pmcam.log.writer` gathers those arrays and writes the file,
-:mod:`~pmcam.log.reader` reads a log back, :mod:`~pmcam.log.schemas` holds the topics and
-their schemas. Lengths in the log are metres (Foxglove's unit), converted from the
-machine unit.
+samples (:mod:`~pmcam.log.scene` the mechanism's primitives), :mod:`~pmcam.log.writer`
+gathers those arrays and writes the file, :mod:`~pmcam.log.reader` reads a log back,
+:mod:`~pmcam.log.schemas` holds the topics and their schemas (Foxglove's published ones in
+``foxglove/``), :mod:`~pmcam.log.layout` a Foxglove layout for the logs. Lengths in the log
+are metres (Foxglove's unit), converted from the machine unit.
 """
 
 from .reader import LogContents, flatten, iter_messages, read_log

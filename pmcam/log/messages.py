@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..frames import torsion, wrap_angle
-from ..kinematics import platform_geometry
 from ..machine import ACTUATOR_NAMES, Machine
 from .schemas import LOG_INFO, LOG_WARNING
 
@@ -95,7 +94,15 @@ def tcp(plan: LoggedPlan, scale: float):
             "orientation": quaternion(plan.tool_in_base[j, :3, :3])}}
 
 
-def metrics(plan: LoggedPlan):
+def _shares(values: np.ndarray) -> list:
+    return [round(finite(v), 6) for v in values]
+
+
+def metrics(plan: LoggedPlan, machine: Machine):
+    act, limits = machine.actuators, machine.singularity
+    stroke = (plan.position - act.stroke_min) / (act.stroke_max - act.stroke_min)
+    speed = np.abs(plan.velocity) / act.velocity_max
+    accel = np.abs(plan.acceleration) / act.acceleration_max
     for j, ns in enumerate(plan.stamps):
         cutting = bool(plan.cutting[j])
         yield ns, "/metrics", {
@@ -103,45 +110,42 @@ def metrics(plan: LoggedPlan):
             "row": int(plan.row[j]) + 1 if cutting else 0,
             "kappa_v": finite(plan.kappa_v[j]), "kappa_w": finite(plan.kappa_w[j]),
             "sigma_min_ja": finite(plan.sigma_min_ja[j]),
+            "kappa_v_min": limits.kappa_v_min, "kappa_w_min": limits.kappa_w_min,
+            "sigma_min_ja_min": limits.sigma_min_ja_min,
             "alpha_deg": finite(math.degrees(wrap_angle(plan.alphas[j]))),
             "torsion_deg": finite(math.degrees(torsion(plan.poses[j, 3], plan.poses[j, 5]))),
             "feed": finite(plan.feed[j]) if cutting else 0.0, "tcp_speed": finite(plan.tcp_speed[j]),
-            "cutting": cutting}
+            "cutting": cutting, "stroke_use": _shares(stroke[j]), "velocity_use": _shares(speed[j]),
+            "acceleration_use": _shares(accel[j])}
 
 
-def _entity(ns, ident, line_type, points, color, thickness):
-    return {"timestamp": stamp(ns), "frame_id": "base", "id": ident, "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": False, "metadata": [], "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
-            "triangles": [], "texts": [], "models": [],
-            "lines": [{"type": line_type, "pose": {"position": {"x": 0, "y": 0, "z": 0},
-                                                   "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                       "thickness": thickness, "scale_invariant": False, "points": points,
-                       "color": dict(zip("rgba", color)), "colors": [], "indices": []}]}
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[a, b) runs of True in a (n,) bool array."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2], edges[1::2]))
 
 
 def scene(plan: LoggedPlan, machine: Machine, scale: float, step: int):
-    """The mechanism every ``step``-th logged sample; the base and toolpath once."""
-    g = machine.geometry
-    base_pts = g.base_points
-    for j in range(0, len(plan.stamps), step):
+    """The mechanism every ``step``-th logged sample (:mod:`.scene`); the base, rails,
+    toolpath and tool once; a piece of trail for what was cut since the previous frame."""
+    from . import scene as drawing
+
+    frames = np.unique(np.append(np.arange(0, len(plan.stamps), step), len(plan.stamps) - 1))
+    mech = drawing.mechanism(machine, plan.poses[frames], plan.position[frames])
+    feasible = drawing.circle_feasibility(machine, plan.poses[frames])
+    ratio = drawing.dexterity_ratio(machine, plan.kappa_v[frames], plan.kappa_w[frames], plan.sigma_min_ja[frames])
+    tcp = plan.tool_in_base[:, :3, 3]
+    previous = 0
+    for f, j in enumerate(frames):
         ns = plan.stamps[j]
-        n_pts = platform_geometry(g, plan.poses[j:j + 1]).joints[0]
-        lower = np.array(base_pts)
-        lower[[0, 1, 3], 2] = plan.position[j, [0, 1, 3]]           # PUS sliders
-        u6 = np.array([plan.position[j, 5], plan.position[j, 6], 0.0])
-        limb_points = []
-        for k in range(5):
-            limb_points += [vector(lower[k], scale), vector(n_pts[k], scale)]
-        limb_points += [vector(u6, scale), vector(n_pts[5], scale), vector(n_pts[5], scale),
-                        vector(plan.poses[j, :3], scale)]
-        entities = [
-            _entity(ns, "limbs", 2, limb_points, (0.9, 0.6, 0.1, 1.0), 0.003),
-            _entity(ns, "platform", 1, [vector(p, scale) for p in n_pts[:5]], (0.2, 0.6, 1.0, 1.0), 0.003),
-        ]
-        if j == 0:
-            entities.append(_entity(ns, "base", 1, [vector(p, scale) for p in base_pts], (0.6, 0.6, 0.6, 1.0), 0.004))
-            entities.append(_entity(ns, "toolpath", 0, [vector(p, scale) for p in plan.path_in_base],
-                                    (0.1, 0.8, 0.3, 1.0), 0.001))
+        when = stamp(ns)
+        entities = drawing.static_entities(machine, when, scale, plan.path_in_base) if f == 0 else []
+        entities += drawing.frame_entities(machine, when, scale, mech, f, float(ratio[f]), feasible[f])
+        lines = [drawing.line(tcp[previous + a:previous + b], (1.0, 0.35, 0.1, 1.0), 3.0, scale)
+                 for a, b in _runs(plan.cutting[previous:j + 1]) if b - a >= 2]
+        if lines:
+            entities.append(drawing.entity(when, f"trail/{f}", lines=lines))
+        previous = j
         yield ns, "/scene", {"deletions": [], "entities": entities}
 
 

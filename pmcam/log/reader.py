@@ -1,10 +1,13 @@
-"""Reading pmcam's MCAP logs back: a summary, one topic's messages, flat columns."""
+"""Reading pmcam's MCAP logs back: a summary, one topic's messages, flat columns, and the
+scene as a viewer shows it at a time (lengths in metres, as logged)."""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import LogFileError
 
@@ -75,3 +78,49 @@ def flatten(message, prefix="") -> dict:
     else:
         out[prefix[:-1]] = message
     return out
+
+
+def _transform(translation: dict, rotation: dict) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_quat([rotation[k] for k in "xyzw"]).as_matrix()
+    out[:3, 3] = [translation[k] for k in "xyz"]
+    return out
+
+
+def pose_matrix(pose: dict) -> np.ndarray:
+    """A foxglove.Pose as a (4, 4) transform."""
+    return _transform(pose["position"], pose["orientation"])
+
+
+@dataclass
+class SceneState:
+    """The scene as a viewer shows it at log time ``ns``: every entity last sent at or before
+    then, by id, each with its frame's transform to ``base`` ((4, 4), metres) at that time."""
+    ns: int
+    entities: dict          # id -> entity message
+    frames: dict            # frame id -> (4, 4) frame in base
+
+
+def scene_at(path, ns: int | None = None) -> SceneState:
+    """The scene of a log at log time ``ns`` (default: the log's last message)."""
+    ns = read_log(path).end_ns if ns is None else ns
+    entities = {}
+    for t, update in iter_messages(path, "/scene"):
+        if t > ns:
+            break
+        for gone in update["deletions"]:
+            entities.pop(gone["id"], None)
+        entities.update({e["id"]: e for e in update["entities"]})
+    links = {}
+    for t, tf in iter_messages(path, "/tf"):
+        if t > ns:
+            break
+        links[tf["child_frame_id"]] = (tf["parent_frame_id"], _transform(tf["translation"], tf["rotation"]))
+
+    def in_base(frame, depth=0):
+        if frame == "base" or frame not in links or depth > 8:
+            return np.eye(4)
+        parent, transform = links[frame]
+        return in_base(parent, depth + 1) @ transform
+    return SceneState(ns, entities, {f: in_base(f) for f in {"base", *links}})

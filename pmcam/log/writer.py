@@ -153,7 +153,7 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
                f"{timing.cycle_time:.3f} s, minimum dexterity {float(resolution.dex[worst]):.4f} at row {worst + 1}")
     timed = [(0.0, summary), *timing.notices, (timing.cycle_time, f"plan ends: back at rest after {timing.cycle_time:.3f} s")]
     streams = (messages.notices(plan.stamps[0], warnings, sorted(timed, key=lambda n: n[0])), messages.joints(plan, scale),
-               messages.frames(plan, machine, scale), messages.tcp(plan, scale), messages.metrics(plan),
+               messages.frames(plan, machine, scale), messages.tcp(plan, scale), messages.metrics(plan, machine),
                messages.scene(plan, machine, scale, scene_step))
     metadata = {"version": __version__, "machine": machine.name, "command": command,
                 "time_base_ns": str(base), "cycle_time": f"{timing.cycle_time:.6f}",

@@ -63,14 +63,17 @@ def test_no_nan_or_infinity_in_any_message(plan_log):
 
 
 def test_joints_are_named_and_scene_ids_are_stable(plan_log):
-    ids = set()
+    ids, trail = set(), []
     for _, channel, message in messages(plan_log):
         data = json.loads(message.data)
         if channel.topic == "/joints":
             assert [j["name"] for j in data["joints"]] == [f"L{i}" for i in range(1, 8)]
         if channel.topic == "/scene":
-            ids |= {e["id"] for e in data["entities"]}
-    assert ids == {"limbs", "platform", "base", "toolpath"}
+            ids |= {e["id"] for e in data["entities"] if not e["id"].startswith("trail/")}
+            trail += [e["id"] for e in data["entities"] if e["id"].startswith("trail/")]
+    assert ids == {"base", "rails", "toolpath", "tool", "limb1", "limb2", "limb3", "limb4", "limb5", "centre",
+                   "platform", "alpha_circle"}
+    assert trail and len(trail) == len(set(trail))            # each piece of the trail sent once
 
 
 def test_metadata_and_attachments_make_the_log_self_contained(plan_log):
