@@ -49,8 +49,11 @@ def _print_report(outcome, toolpath: str, objective: str) -> None:
               help="The MCAP log (default: the toolpath's name with .mcap, in the current directory).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
               help="Write a plot of the actuators (with their limits), dexterity, alpha and feed as PNG.")
+@click.option("--layout", "layout_path", type=click.Path(dir_okay=False),
+              help="Write a Foxglove layout for the log (3D scene, actuators against their limits, "
+                   "dexterity, feed, the Log panel) as JSON.")
 @click.pass_context
-def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, **kw):
+def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, layout_path, **kw):
     """Plan TOOLPATH: choose the centre-limb angle (and the torsion of five-axis input)
     smoothly along the whole path, within every workspace constraint, and time the seven
     actuators within their velocity, acceleration and jerk limits and the feed.
@@ -66,6 +69,7 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, **
     from .progress import progress_bar
     argv = ctx.meta.get("pmcam.argv", sys.argv[1:])
     options = plan_options_from(kw, log=output, json=json_path, map=map_path, setpoints=setpoints, plot=plot_path,
+                                layout=layout_path,
                                 command="pmcam " + " ".join(shlex.quote(a) for a in argv))
     steps = 1000
     with progress_bar(ctx, "plan", steps, show_stage=True) as update:

@@ -33,6 +33,7 @@ class PlanOptions:
     map: str | None = None
     setpoints: str | None = None
     plot: str | None = None
+    layout: str | None = None         # a Foxglove layout for the log
     command: str = "pmcam plan"
 
     def record(self) -> dict:
@@ -110,6 +111,11 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     if options.plot:
         from .plots import plan_plot_from_log
         plan_plot_from_log(log_path, machine, options.plot)
+    if options.layout:
+        from .io import atomic_output
+        from .log.layout import layout_text
+        with atomic_output(options.layout) as handle:
+            handle.write(layout_text(machine))
     return _finish(outcome, options)
 
 
