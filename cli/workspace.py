@@ -1,4 +1,5 @@
-"""``pmcam workspace``: the paper's workspace and dexterity analysis of a machine."""
+"""``pmcam workspace``: the machine's whole usable workspace with its boundary, in the kinds
+a parallel-robot designer compares, and the paper's dexterity maps."""
 
 from pathlib import Path
 
@@ -7,89 +8,165 @@ import click
 from .options import machine_option
 
 
+def _numbers(count, what):
+    def parse(ctx, param, value):
+        if value is None:
+            return None
+        items = value if isinstance(value, tuple) else (value,)
+        out = []
+        for item in items:
+            try:
+                numbers = tuple(float(v) for v in item.split(","))
+            except ValueError:
+                raise click.BadParameter(f"expected {what}, got {item!r}") from None
+            if len(numbers) != count:
+                raise click.BadParameter(f"expected {what}, got {item!r}")
+            out.append(numbers)
+        return tuple(out) if isinstance(value, tuple) else out[0]
+    return parse
+
+
 def _range(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        low, high, step = (float(v) for v in value.split(","))
-    except ValueError:
-        raise click.BadParameter(f"expected MIN,MAX,STEP, got {value!r}") from None
-    if not (step > 0 and high >= low):
-        raise click.BadParameter(f"expected MIN <= MAX and STEP > 0, got {value!r}")
-    return low, high, step
+    value = _numbers(3, "MIN,MAX,STEP")(ctx, param, value)
+    if value is not None and not (value[2] > 0 and value[1] >= value[0]):
+        raise click.BadParameter(f"expected MIN <= MAX and STEP > 0, got {','.join(f'{v:g}' for v in value)}")
+    return value
 
 
 def range_option(name, what):
-    return click.option(f"--{name}", callback=_range, metavar="MIN,MAX,STEP", help=f"{what} (default: the seed working region, scaled).")
+    return click.option(f"--{name}", callback=_range, metavar="MIN,MAX,STEP", help=what)
 
 
 @click.command("workspace")
 @machine_option
-@range_option("x", "x range, machine unit")
-@range_option("y", "y range, machine unit")
-@range_option("z", "z range, machine unit")
-@range_option("azimuth", "tilt azimuth range, deg")
-@range_option("tilt", "tilt range, deg")
-@range_option("torsion", "torsion range, deg")
+@range_option("x", "A fixed box in x instead of the grown one (machine unit; STEP is ignored).")
+@range_option("y", "A fixed box in y (with --x and --z).")
+@range_option("z", "A fixed box in z (with --x and --y).")
+@click.option("--step", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="First lattice spacing, machine unit (default 0.2 of the seed size, scaled).")
+@click.option("--levels", type=click.IntRange(0, 5), default=1, show_default=True,
+              help="Refinements near the boundary, each halving the spacing.")
+@click.option("--orientation", "orientations", multiple=True, callback=_numbers(3, "TILT,AZIMUTH,TORSION"),
+              metavar="TILT,AZIMUTH,TORSION", help="A constant-orientation workspace, deg (repeatable; default three "
+                                                   "near the rest configuration).")
+@range_option("total-tilt", "Tilts of the total-orientation set, deg (default 40,40,10).")
+@range_option("total-torsion", "Torsions of the total-orientation set, deg (default 40 to 50 on the rest's side).")
+@click.option("--total-azimuth-step", type=click.FloatRange(min=1, max=360), default=45.0, show_default=True,
+              help="Azimuths of the total-orientation set, every so many deg.")
+@click.option("--orientation-step", type=click.FloatRange(min=1, max=60), default=30.0, show_default=True,
+              help="The maximal workspace's orientation grid in tilt and torsion, deg (azimuth twice that).")
 @click.option("--alpha-step", type=click.FloatRange(min=0.5, max=90), default=10.0, show_default=True,
               help="Centre-limb angle step, deg (must divide 360).")
 @click.option("--map-z", multiple=True, type=float, help="Heights of the dexterity maps (default 2 and 2.2, scaled).")
+@click.option("--map-step", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Spacing of the dexterity maps (default 0.02 of the seed size, scaled).")
+@click.option("--jobs", type=click.IntRange(min=1), default=None, help="Parallel processes (default: all cores).")
+@click.option("--scheduler", metavar="ADDRESS", help="Run on an existing Dask distributed cluster.")
 @click.option("-o", "--output", type=click.Path(file_okay=False), default="workspace", show_default=True,
-              help="Directory for the report, CSV files and pictures.")
+              help="Directory for the report, CSV and PLY files and pictures.")
 @click.pass_context
-def command(ctx, machine, x, y, z, azimuth, tilt, torsion, alpha_step, map_z, output):
-    """Workspace and dexterity analysis: feasible volume with the adaptive centre limb,
-    with the best fixed alpha and with the peripheral limbs only; dexterity maps at two
-    heights (Figure 3) and the feasible workspace in 3D (Figure 4)."""
+def command(ctx, machine, x, y, z, step, levels, orientations, total_tilt, total_torsion, total_azimuth_step,
+            orientation_step, alpha_step, map_z, map_step, jobs, scheduler, output):
+    """The usable workspace of a machine, found by a search for its boundary: the maximal
+    workspace (some orientation within the tilt and torsion limits), constant-orientation
+    workspaces and a total-orientation workspace, each with the adaptive centre limb, the best
+    fixed alpha and the peripheral limbs only, and split by working mode; volumes with their
+    error, boundary meshes (PLY), sections and the 3D surface (Figure 4); dexterity maps at two
+    heights (Figure 3)."""
     import numpy as np
 
     from pmcam.io import write_csv, write_json
-    from pmcam.plots import dexterity_maps, workspace_3d
+    from pmcam.plots import dexterity_maps, workspace_figure
     from pmcam.rest import load_machine
-    from pmcam.workspace import PoseGrid, analyse, axis_values, dexterity_map
+    from pmcam.workspace import PoseGrid, axis_values, dexterity_map
+    from pmcam.workspace.kinds import FLAGS, orientation_set
+    from pmcam.workspace.mesh import boundary_mesh, write_ply
+    from pmcam.workspace.survey import SurveySettings, resolution_statement, survey
 
+    from .progress import progress_bar
     if abs(360 / alpha_step - round(360 / alpha_step)) > 1e-9:
         raise click.BadParameter(f"--alpha-step must divide 360, got {alpha_step}")
+    if (x is None) != (y is None) or (y is None) != (z is None):
+        raise click.UsageError("--x, --y and --z give a box together")
     m = load_machine(machine)
-    grid = PoseGrid.default(m)
-    overrides = {k: axis_values(*v) for k, v in dict(x=x, y=y, z=z, azimuth=azimuth, tilt=tilt,
-                                                      torsion=torsion).items() if v is not None}
-    from dataclasses import replace
-    grid = replace(grid, alpha_step_deg=alpha_step, **overrides)
+    total = None
+    if total_tilt or total_torsion:
+        side = -1.0 if m.rest_pose[3] + m.rest_pose[5] < 0 else 1.0
+        tilt = axis_values(*(total_tilt or (40.0, 40.0, 10.0)))
+        torsion = axis_values(*total_torsion) if total_torsion else np.sort(side * axis_values(40.0, 50.0, 10.0))
+        total = orientation_set(tilt, axis_values(0.0, 360.0 - total_azimuth_step, total_azimuth_step), torsion)
+    box = None if x is None else ((x[0], y[0], z[0]), (x[1], y[1], z[1]))
+    settings = SurveySettings(step=step, levels=levels, box=box, alpha_step_deg=alpha_step,
+                              orientation_step_deg=orientation_step, constant=orientations or None, total=total,
+                              jobs=jobs or 0, scheduler=scheduler)
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
-    from .progress import progress_bar
-    total = grid.positions().shape[0] * grid.orientations().shape[0]
-    with progress_bar(ctx, "workspace", total) as update:
-        result = analyse(m, grid, lambda n, _total: update(n))
+    with progress_bar(ctx, "workspace", 10_000, grow=True) as update:
+        result = survey(m, settings, update)
     summary = result.summary()
+    summary["resolution_statement"] = resolution_statement(result)
+    lat = result.lattice
+    # the sampled points: every lattice point in some region, with each kind's flags
+    keep = lat.flags.reshape(-1, lat.flags.shape[-1]).any(axis=1)
+    points = lat.points()[keep]
+    columns = [f"{k.name}_{f}" for k in result.kinds for f in FLAGS]
+    flags = lat.flags.reshape(-1, lat.flags.shape[-1])[keep].astype(int)
+    write_csv(out / "workspace_points.csv", ["x", "y", "z", "evaluated", *columns],
+              [points[:, 0], points[:, 1], points[:, 2], lat.evaluated.reshape(-1)[keep].astype(int),
+               *flags.T], ["%.10g"] * 3 + ["%d"] * (1 + len(columns)))
+    (out / "mesh").mkdir(exist_ok=True)
+    meshes = []
+    for i, kind in enumerate(result.kinds):
+        for name in FLAGS:
+            vertices, faces = boundary_mesh(lat, result.flag(i, name))
+            if len(faces):
+                target = out / "mesh" / f"{kind.name}_{name}.ply"
+                write_ply(target, vertices, faces, f"pmcam workspace: {m.name}, {kind.label}, {name}\\n"
+                                                   f"lattice {lat.h:g} {m.length_unit}")
+                meshes.append(target.name)
+    summary["meshes"] = meshes
     heights = list(map_z) or [2.0 * m.geometry.c / 2.0, 2.2 * m.geometry.c / 2.0]
-    maps = [dexterity_map(m, grid, h) for h in heights]
+    size = m.geometry.R / 1.5
+    grid = PoseGrid(*(axis_values(-0.4 * size, 0.4 * size, 0.1 * size),) * 2, axis_values(2.0, 2.0, 1.0),
+                    axis_values(0.0, 300.0, 60.0), axis_values(0.0, np.degrees(m.tilt_max), 30.0),
+                    axis_values(-np.degrees(m.torsion_max), np.degrees(m.torsion_max), 30.0), alpha_step_deg=alpha_step)
+    square = axis_values(-0.4 * size, 0.4 * size, map_step or 0.02 * size)
+    maps = [dexterity_map(m, grid, h, square, square) for h in heights]
     for dmap in maps:
         yy, xx = np.meshgrid(dmap.y, dmap.x, indexing="ij")
         write_csv(out / f"dexterity_z{dmap.z:g}.csv", ["x", "y", "z", "kappa_v_max", "kappa_w_max"],
                   [xx.ravel(), yy.ravel(), np.full(xx.size, dmap.z), dmap.kappa_v.ravel(), dmap.kappa_w.ravel()])
     dexterity_maps(maps, out / "dexterity.png")
-    share = result.adaptive.mean(axis=1)
-    keep = share > 0
-    write_csv(out / "workspace_points.csv", ["x", "y", "z", "feasible_orientations", "share", "fixed_alpha_feasible"],
-              [result.positions[keep, 0], result.positions[keep, 1], result.positions[keep, 2],
-               result.adaptive.sum(axis=1)[keep], share[keep], result.fixed.any(axis=1)[keep].astype(int)],
-              ["%.10g", "%.10g", "%.10g", "%d", "%.6f", "%d"])
-    workspace_3d(result, out / "workspace.png")
-    summary.update(machine=m.name, grid={k: [float(v[0]), float(v[-1]), float(v[1] - v[0]) if len(v) > 1 else 0.0]
-                                         for k, v in (("x", grid.x), ("y", grid.y), ("z", grid.z), ("azimuth", grid.azimuth),
-                                                      ("tilt", grid.tilt), ("torsion", grid.torsion))})
+    workspace_figure(result, out / "workspace.png", heights=[1.6 * m.geometry.c / 2.0, *heights])
     write_json(out / "workspace.json", summary)
-    a, f, p = summary["adaptive"], summary["fixed_alpha"], summary["peripheral_only"]
-    click.echo(f"machine {m.name}: {summary['sampled_poses']} poses sampled "
-               f"({summary['position_cells']} positions x {summary['orientations']} orientations), "
-               f"alpha every {alpha_step:g} deg")
-    click.echo(f"  {'':<28} {'poses':>9} {'share':>7} {'position cells':>15} {'volume':>10}")
-    for label, e in (("adaptive centre limb", a), (f"best fixed alpha ({f['alpha_deg']:.0f} deg)", f),
-                     ("peripheral limbs only", p)):
-        click.echo(f"  {label:<28} {e['poses']:>9} {e['fraction']:>7.1%} {e['position_cells']:>15} {e['volume']:>10.4g}")
-    ratio = a["poses"] / f["poses"] if f["poses"] else float("inf")
-    click.echo(f"  the adaptive centre limb makes {ratio:.2f} times as many poses feasible as the best fixed alpha")
-    click.echo(f"written to {out}/: workspace.json, workspace_points.csv, workspace.png, dexterity.png, "
-               + ", ".join(f"dexterity_z{d.z:g}.csv" for d in maps))
+    _print(summary, result, m, out, maps)
+
+
+def _print(summary, result, machine, out, maps):
+    unit = machine.length_unit
+    click.echo(f"machine {machine.name}: {summary['positions_evaluated']} positions evaluated on a lattice of "
+               f"{summary['resolution']:g} {unit} (first {summary['first_step']:g}, refined {summary['levels']} time(s) "
+               f"near the boundary), alpha every {summary['alpha_step_deg']:g} deg, in {summary['seconds']:.1f} s")
+    lo, hi = summary["box"]
+    grown = "grown until no feasible position lay on its faces" if summary["box_grown"] else "as given"
+    click.echo(f"box x {lo[0]:g} to {hi[0]:g}, y {lo[1]:g} to {hi[1]:g}, z {lo[2]:g} to {hi[2]:g} ({grown})")
+    if summary["runs_past_box"]:
+        click.echo(f"the workspace runs past the box at {', '.join(summary['runs_past_box'])}: its volumes are "
+                   "those inside the box")
+    click.echo(f"  {'kind':<14} {'adaptive':>16} {'rest mode':>15} {'other mode':>15} {'fixed alpha':>20} "
+               f"{'peripheral':>15} {'gain':>6}")
+    for name, e in summary["kinds"].items():
+        def v(key):
+            return f"{e[key]['volume']:.3g}±{e[key]['error']:.2g}"
+        gain = f"{e['adaptive_over_fixed']:.2f}" if e["adaptive_over_fixed"] else "-"
+        click.echo(f"  {name:<14} {v('adaptive'):>16} {v('adaptive_rest_mode'):>15} {v('adaptive_other_mode'):>15} "
+                   f"{v('fixed_alpha') + ' @' + format(e['fixed_alpha_deg'], '.0f'):>20} {v('peripheral_only'):>15} "
+                   f"{gain:>6}")
+    for name, e in summary["kinds"].items():
+        extent = e["extent"]
+        where = (f"x {extent[0][0]:g} to {extent[1][0]:g}, y {extent[0][1]:g} to {extent[1][1]:g}, "
+                 f"z {extent[0][2]:g} to {extent[1][2]:g}") if extent else "empty"
+        click.echo(f"  {name}: {e['label']}; adaptive region {where}")
+    click.echo(f"volumes in {unit}^3 ± half the boundary band; gain: adaptive over the best fixed alpha")
+    click.echo(f"written to {out}/: workspace.json, workspace_points.csv, mesh/ ({len(summary['meshes'])} PLY), "
+               f"workspace.png, dexterity.png, " + ", ".join(f"dexterity_z{d.z:g}.csv" for d in maps))

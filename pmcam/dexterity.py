@@ -287,7 +287,9 @@ def _sigma_min_ja(f: _PoseFactors, cos, sin):
     return smin, singular
 
 
-@njit(cache=True, nogil=True)
+# error_model="numpy": a root at the pole lam_4 (c_4 = 0) divides by zero; that step then
+# gives NaN and stops the iteration at t = lam_4, the right answer, instead of raising
+@njit(cache=True, nogil=True, error_model="numpy")
 def _smallest_secular_roots(c2, lam):
     """Smallest root t in [0, lam_4] of ``1 - c_5^2 / t + sum_{i<5} c_i^2 / (lam_i - t) = 0``
     for every pair: c2 (6, k, m) squared coordinates, lam (k, 6) eigenvalues (descending,

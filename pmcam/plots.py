@@ -68,28 +68,50 @@ def dexterity_maps(maps, path) -> None:
     _save(fig, path)
 
 
-def workspace_3d(result, path) -> None:
-    """The paper's Figure 4: position cells with a feasible orientation, adaptive alpha in
-    colour by the share of feasible orientations, fixed-alpha cells outlined."""
+def workspace_figure(survey, path, heights) -> None:
+    """The paper's Figure 4 as a surface: the boundary mesh of the maximal workspace (adaptive
+    centre limb) in 3D, and sections at ``heights`` with each kind's adaptive region and the
+    maximal one's fixed-alpha and peripheral-only regions outlined. PNG at ``path``."""
     plt = _pyplot()
+    from .workspace.mesh import boundary_mesh
+    from .workspace.survey import sections
 
-    share = result.adaptive.mean(axis=1)
-    keep = share > 0
-    fig = plt.figure(figsize=(8, 7), dpi=100)
-    ax = fig.add_subplot(projection="3d")
-    pts = result.positions[keep]
-    sc = ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=share[keep], cmap="viridis", s=18, vmin=0)
-    fixed = result.fixed.any(axis=1)
-    if fixed.any():
-        f = result.positions[fixed]
-        ax.scatter(f[:, 0], f[:, 1], f[:, 2], facecolors="none", edgecolors="red", s=40, lw=0.6,
-                   label=f"fixed alpha {result.fixed_alpha_deg:.0f} deg")
-        ax.legend(loc="upper left")
+    lat = survey.lattice
+    fig = plt.figure(figsize=(7 + 4 * len(heights), 7), dpi=100)
+    ax = fig.add_subplot(1, 1 + len(heights), 1, projection="3d")
+    vertices, faces = boundary_mesh(lat, survey.flag(0, "adaptive"))
+    if len(faces):
+        ax.plot_trisurf(vertices[:, 0], vertices[:, 1], faces, vertices[:, 2], cmap="viridis", lw=0, alpha=0.9)
+    lo, hi = lat.bounds
+    half = (hi - lo).max() / 2
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), (lo + hi) / 2):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
-    ax.set_title("feasible workspace (adaptive centre limb); colour: share of orientations")
-    fig.colorbar(sc, ax=ax, shrink=0.6, label="share of sampled orientations feasible")
+    ax.set_title(f"{survey.kinds[0].name} workspace, adaptive centre limb\n(boundary mesh, lattice {lat.h:g})")
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    for j, z in enumerate(heights):
+        ax2 = fig.add_subplot(1, 1 + len(heights), 2 + j)
+        for i, kind in enumerate(survey.kinds):
+            zz, x, y, region = sections(survey, i, [z])[0]
+            if region.any():
+                ax2.contour(x, y, region.astype(float), levels=[0.5], colors=colours[i % len(colours)])
+                ax2.plot([], [], color=colours[i % len(colours)], label=kind.name)
+        for name, style in (("fixed_alpha", "--"), ("peripheral_only", ":")):
+            f = survey.flag(0, name)
+            k = int(np.clip(round((zz - lat.origin[2]) / lat.h), 0, lat.shape[2] - 1))
+            region = lat.flags[:, :, k, f].T
+            if region.any():
+                ax2.contour(x, y, region.astype(float), levels=[0.5], colors="k", linestyles=style, linewidths=0.8)
+                ax2.plot([], [], color="k", ls=style, lw=0.8, label=f"maximal, {name.replace('_', ' ')}")
+        ax2.set_aspect("equal")
+        ax2.set_title(f"section z = {zz:g}")
+        ax2.set_xlabel("x")
+        ax2.set_ylabel("y")
+        if j == 0:
+            ax2.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     _save(fig, path)
 

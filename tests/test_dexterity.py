@@ -69,3 +69,18 @@ def test_measures_by_name():
     np.testing.assert_array_equal(dex.measure("min_kappa"), np.minimum(dex.kappa_v, dex.kappa_w))
     with pytest.raises(ValueError, match="unknown dexterity measure 'speed'"):
         dex.measure("speed")
+
+
+def test_secular_root_at_the_pole_is_the_eigenvalue_not_a_division_by_zero():
+    """j6 with no component along the eigenvector of lambda_4 (c_4 = 0) leaves lambda_4 an
+    eigenvalue of J5^T J5 + j6 j6^T; the smallest root is then at that pole (this raised
+    ZeroDivisionError in the compiled kernel, from the workspace boundary search)."""
+    from pmcam.dexterity import _smallest_secular_roots
+    lam = np.array([4.0, 3.0, 2.0, 1.0, 1e-3, 0.0])
+    rng = np.random.default_rng(3)
+    for c5 in (1e-2, 1.0, 1e3):
+        c = rng.normal(size=6)
+        c[4], c[5] = 0.0, np.sqrt(c5)
+        root = _smallest_secular_roots((c ** 2)[:, None, None], lam[None, :])[0, 0]
+        exact = np.linalg.eigvalsh(np.diag(lam) + np.outer(c, c))[0]
+        assert root == pytest.approx(exact, rel=1e-9)

@@ -75,23 +75,41 @@ def test_summary_counts(seed_result):
     assert s["adaptive"]["volume"] == pytest.approx(s["adaptive"]["fraction"] * s["box_volume"])
 
 
-def test_workspace_command_writes_report_csv_and_pictures(tmp_path):
+def test_workspace_command_writes_report_meshes_and_pictures(tmp_path):
     out = tmp_path / "ws"
-    result = CliRunner().invoke(cli, ["workspace", "-o", str(out), "--x", "-0.2,0.2,0.2", "--y", "-0.2,0.2,0.2",
-                                      "--z", "2.0,2.1,0.1", "--azimuth", "0,180,180", "--tilt", "0,40,20",
-                                      "--torsion", "-40,40,40", "--alpha-step", "30", "--map-z", "2.0"])
+    result = CliRunner().invoke(cli, ["workspace", "-o", str(out), "--step", "0.4", "--levels", "1",
+                                      "--orientation-step", "60", "--alpha-step", "30", "--map-z", "2.0",
+                                      "--map-step", "0.1", "--jobs", "1"])
     assert result.exit_code == 0, result.output
-    assert "adaptive centre limb" in result.output and "workspace " not in result.output.split("\n")[0][:10]
+    assert "grown until no feasible position lay on its faces" in result.output
     report = json.loads((out / "workspace.json").read_text())
-    assert report["sampled_poses"] == 9 * 2 * (1 + 2 * 2) * 3
-    assert (out / "workspace.png").read_bytes()[:4] == b"\x89PNG"
-    assert (out / "dexterity.png").read_bytes()[:4] == b"\x89PNG"
+    assert report["box_grown"] and report["runs_past_box"] == [] and report["resolution"] == pytest.approx(0.2)
+    maximal = report["kinds"]["maximal"]
+    assert maximal["adaptive"]["volume"] > maximal["fixed_alpha"]["volume"] > 0
+    assert maximal["adaptive_over_fixed"] == pytest.approx(maximal["adaptive"]["volume"] / maximal["fixed_alpha"]["volume"])
+    for name in ("workspace.png", "dexterity.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    assert "mesh/" not in report["meshes"][0] and (out / "mesh" / "maximal_adaptive.ply").read_text().startswith("ply\n")
     lines = (out / "dexterity_z2.csv").read_text().splitlines()
-    assert lines[0] == "x,y,z,kappa_v_max,kappa_w_max" and len(lines) == 1 + 17 * 17
+    assert lines[0] == "x,y,z,kappa_v_max,kappa_w_max" and len(lines) == 1 + 9 * 9
     points = (out / "workspace_points.csv").read_text().splitlines()
-    assert points[0] == "x,y,z,feasible_orientations,share,fixed_alpha_feasible"
+    assert points[0].startswith("x,y,z,evaluated,maximal_adaptive,maximal_adaptive_rest_mode")
+
+
+def test_a_fixed_box_is_not_grown_and_the_report_says_where_the_workspace_runs_past_it(tmp_path):
+    out = tmp_path / "ws"
+    result = CliRunner().invoke(cli, ["workspace", "-o", str(out), "--x", "-0.4,0.4,0.1", "--y", "-0.4,0.4,0.1",
+                                      "--z", "1.9,2.3,0.1", "--step", "0.4", "--levels", "0", "--orientation-step", "60",
+                                      "--alpha-step", "30", "--map-z", "2.0", "--map-step", "0.2", "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "workspace.json").read_text())
+    assert not report["box_grown"] and report["box"] == [[-0.4, -0.4, 1.9], [0.4, 0.4, 2.3]]
+    assert set(report["runs_past_box"]) == {"x-", "x+", "y-", "y+", "z-", "z+"}
+    assert "the workspace runs past the box at x-, x+, y-, y+, z-, z+" in result.output
 
 
 def test_bad_range_is_a_usage_error(tmp_path):
-    result = CliRunner().invoke(cli, ["workspace", "-o", str(tmp_path), "--x", "1,0,0.1"])
+    result = CliRunner().invoke(cli, ["workspace", "-o", str(tmp_path), "--x", "1,0,0.1", "--y", "0,1,1", "--z", "0,1,1"])
     assert result.exit_code == 2
+    result = CliRunner().invoke(cli, ["workspace", "-o", str(tmp_path), "--x", "0,1,0.1"])
+    assert result.exit_code == 2 and "--x, --y and --z give a box together" in result.output

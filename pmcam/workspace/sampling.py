@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import (ALPHA_FREE, CONSTRAINTS, alpha_free_values, evaluate_constraints,
+from ..constraints import (ALPHA_FREE, CONSTRAINTS, alpha_free_values, evaluate_constraints,
                           normalised_free, worst_free_margin)
-from .dexterity import dexterity_indices
-from .machine import Machine
+from ..dexterity import dexterity_indices
+from ..machine import Machine
 
 #: The alpha-free constraints that involve only the five peripheral limbs.
 PERIPHERAL = tuple(j for j, k in enumerate(ALPHA_FREE) if CONSTRAINTS[k].name in {
