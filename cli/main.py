@@ -12,7 +12,7 @@ import click
 from pmcam import __version__
 
 COMMANDS = {"batch": "pmcam_cli.batch", "check": "pmcam_cli.check", "inspect": "pmcam_cli.inspect",
-            "plan": "pmcam_cli.plan", "workspace": "pmcam_cli.workspace"}
+            "plan": "pmcam_cli.plan", "setup": "pmcam_cli.setup", "workspace": "pmcam_cli.workspace"}
 
 
 class LazyGroup(click.Group):

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MachineFileError
-from .frames import invert_transforms, poses_to_transforms
+from .frames import invert_transforms, poses_to_transforms, transforms_to_poses
 
 #: Length units accepted in machine files and by ``--units``, in metres.
 LENGTH_UNITS_M = {"mm": 1e-3, "cm": 1e-2, "dm": 1e-1, "m": 1.0, "in": 0.0254}
@@ -66,6 +66,17 @@ class Actuators:
 
 
 @dataclass(frozen=True)
+class SetupBounds:
+    """Where ``pmcam setup`` may place a workpiece: its toolpath's bounding-box centre within
+    ``centre_min``..``centre_max`` (3,) (base frame, length unit), turned about the base z
+    axis within ``yaw_deg`` (2,) and tilted by at most ``tilt_max_deg``."""
+    centre_min: np.ndarray
+    centre_max: np.ndarray
+    yaw_deg: np.ndarray
+    tilt_max_deg: float
+
+
+@dataclass(frozen=True)
 class Singularity:
     """Paper Table 1 thresholds."""
     det_jtheta5_min: float
@@ -93,6 +104,7 @@ class Machine:
     workpiece_in_base: np.ndarray     # (4, 4)
     rest_pose: np.ndarray             # (6,) platform pose, length unit and rad
     rest_alpha: float                 # rad
+    setup: SetupBounds | None = None
     source: str = "seed"
     settings: dict = field(default_factory=dict, repr=False)   # the merged TOML tree
 
@@ -115,7 +127,7 @@ class Machine:
             tree = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
-        return _build(_merge(_seed_tree(), tree, source, prefix=""), source)
+        return _build(_merge(_parent_tree(tree, source), tree, source, prefix=""), source)
 
     def with_work_offset(self, origin) -> "Machine":
         """A copy whose workpiece frame origin is ``origin`` (3,), base frame, length unit."""
@@ -124,6 +136,15 @@ class Machine:
         workpiece[:3, 3] = origin
         settings = _deep_copy(self.settings)
         settings["workpiece"]["origin"] = [float(v) for v in origin]
+        return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
+
+    def with_workpiece(self, workpiece_in_base: np.ndarray) -> "Machine":
+        """A copy whose workpiece frame is ``workpiece_in_base`` (4, 4), base frame."""
+        workpiece = np.array(workpiece_in_base, dtype=float)
+        pose = transforms_to_poses(workpiece[None])[0]
+        settings = _deep_copy(self.settings)
+        settings["workpiece"]["origin"] = [float(v) for v in pose[:3]]
+        settings["workpiece"]["zyz_deg"] = [float(v) for v in np.degrees(pose[3:])]
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
     def with_retract(self, retract: float) -> "Machine":
@@ -184,6 +205,30 @@ def read_machine(name_or_path: str | os.PathLike | None = None) -> Machine:
 def _seed_tree() -> dict:
     text = resources.files("pmcam").joinpath("machines", "seed.toml").read_text("utf-8")
     return tomllib.loads(text)
+
+
+def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:
+    """The tree a machine file inherits from: ``seed``'s, or that of the machine its
+    ``inherits`` key names (a bundled machine, or a file, relative to this file's
+    directory), which is taken out of ``tree``."""
+    parent = tree.pop("inherits", None)
+    if parent is None:
+        return _seed_tree()
+    if not isinstance(parent, str) or not parent:
+        raise MachineFileError(source, "inherits", f"expected a machine name or file, got {parent!r}")
+    if parent in BUNDLED:
+        text = resources.files("pmcam").joinpath("machines", f"{parent}.toml").read_text("utf-8")
+    else:
+        path = Path(parent) if Path(parent).is_absolute() or source.startswith("<") else Path(source).parent / parent
+        if depth > 8 or not path.is_file():
+            raise MachineFileError(source, "inherits", f"no machine file {path}" if depth <= 8
+                                   else "machine files inherit from each other in a loop")
+        text, source = path.read_text(encoding="utf-8"), str(path)
+    try:
+        parent_tree = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+    return _merge(_parent_tree(parent_tree, source, depth + 1), parent_tree, source, prefix="")
 
 
 def _deep_copy(tree):
@@ -315,6 +360,14 @@ def _build(tree: dict, source: str) -> Machine:
     singularity = _singularity(tree, source)
     tool = _frame(tree, "tool", "tcp_offset", source)
     workpiece = _frame(tree, "workpiece", "origin", source)
+    setup = SetupBounds(_vector(tree, "setup.centre_min", source, 3), _vector(tree, "setup.centre_max", source, 3),
+                        _vector(tree, "setup.yaw_deg", source, 2),
+                        _number(tree, "setup.tilt_max_deg", source, nonnegative=True))
+    for i in range(3):
+        if setup.centre_min[i] > setup.centre_max[i]:
+            raise MachineFileError(source, f"setup.centre_min[{i}]", "min above max (setup.centre_max)")
+    if setup.yaw_deg[0] > setup.yaw_deg[1]:
+        raise MachineFileError(source, "setup.yaw_deg", "min above max")
     rest = _vector(tree, "rest.pose", source, 6).copy()
     rest[3:] = np.radians(rest[3:])
     rest.setflags(write=False)
@@ -328,7 +381,7 @@ def _build(tree: dict, source: str) -> Machine:
         feed_default=_number(tree, "tool.feed_default", source, positive=True),
         retract=_number(tree, "tool.retract", source, positive=True),
         workpiece_in_base=workpiece, rest_pose=rest,
-        rest_alpha=math.radians(_number(tree, "rest.alpha_deg", source)),
+        rest_alpha=math.radians(_number(tree, "rest.alpha_deg", source)), setup=setup,
         source=source, settings=tree)
 
 

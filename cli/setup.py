@@ -1,0 +1,128 @@
+"""``pmcam setup TOOLPATH``: place the workpiece so that its toolpath fits the machine, or
+share its rows among several setups."""
+
+from pathlib import Path
+
+import click
+
+from .options import LENGTH_UNITS, format_options, machine_option, toolpath_argument
+
+
+def _pair(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        low, high = (float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected MIN,MAX, got {value!r}") from None
+    if high < low:
+        raise click.BadParameter(f"expected MIN <= MAX, got {value!r}")
+    return low, high
+
+
+def _count(ctx, param, value):
+    if value in (None, "auto"):
+        return value
+    try:
+        n = int(value)
+    except ValueError:
+        raise click.BadParameter(f"expected a whole number or auto, got {value!r}") from None
+    if n < 1:
+        raise click.BadParameter(f"expected at least 1, got {n}")
+    return n
+
+
+@click.command("setup")
+@toolpath_argument
+@machine_option
+@click.option("--units", type=click.Choice(LENGTH_UNITS), default=None, help="Length unit of the toolpath (default: the machine's).")
+@format_options
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
+              help="The machine file to write (default: the toolpath's name with -setup.toml); more setups "
+                   "get -2, -3, ... before .toml.")
+@click.option("--setups", "count", callback=_count, default=None, metavar="N|auto",
+              help="Share the rows among at most N setups (auto: as many as the reachable rows need).")
+@click.option("--x", "centre_x", callback=_pair, metavar="MIN,MAX", help="Where the part's centre may go in x (narrows the machine file's [setup]).")
+@click.option("--y", "centre_y", callback=_pair, metavar="MIN,MAX", help="... in y.")
+@click.option("--z", "centre_z", callback=_pair, metavar="MIN,MAX", help="... in z.")
+@click.option("--yaw", callback=_pair, metavar="MIN,MAX", help="Rotation about the base z axis, deg.")
+@click.option("--tilt-max", type=click.FloatRange(min=0, max=90), default=None, help="Largest tilt of the part, deg (0: none).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the search (same seed, same result).")
+@click.option("--evaluations", type=click.IntRange(min=50), default=1500, show_default=True,
+              help="Placements the search may try per setup.")
+@click.option("--seconds", type=click.FloatRange(min=1), default=45.0, show_default=True,
+              help="Time the search may take per setup (then it verifies its best).")
+@click.option("--sample", type=click.IntRange(min=8), default=160, show_default=True,
+              help="Cut rows the search scores a placement on (every cut row is checked at the end).")
+@click.option("--jobs", type=click.IntRange(min=1), default=None, help="Parallel processes (default: all cores).")
+@click.option("--scheduler", metavar="ADDRESS", help="Run on an existing Dask distributed cluster.")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the result as JSON.")
+@click.pass_context
+def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre_x, centre_y, centre_z, yaw,
+            tilt_max, seed, evaluations, seconds, sample, jobs, scheduler, json_path):
+    """Find where to place the workpiece: the toolpath's centre (x, y, z), a rotation about the
+    base z axis and a tilt of the part, within the machine file's [setup] bounds, so that every
+    cut row is feasible, or as many as can be, with the best least dexterity. Writes a machine
+    file that inherits from MACHINE and sets [workpiece] (then `pmcam plan -m SETUP.toml`), and
+    the rows of each setup as a toolpath of its own when there are several."""
+    from pmcam.io import atomic_output, write_json
+    from pmcam.report import row_ranges
+    from pmcam.rest import load_machine
+    from pmcam.setup import Bounds, find_setups, setup_file
+    from pmcam.toolpath import read_toolpath, write_csv_rows
+
+    from .format import format_ranges
+    from .progress import progress_bar
+    m = load_machine(machine)
+    path = read_toolpath(toolpath, m, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
+    bounds = Bounds.of(m, centre_x, centre_y, centre_z, yaw, tilt_max)
+    stem = Path(output) if output else Path(Path(toolpath).stem + "-setup.toml")
+    search = dict(seed=seed, evaluations=evaluations, seconds=seconds, sample=sample, jobs=jobs or 0,
+                  scheduler=scheduler)
+    with progress_bar(ctx, "setup", evaluations, grow=True) as update:
+        result = find_setups(m, path, None if count == "auto" else (count or 1), bounds,
+                             progress=lambda done, total: update(done), **search)
+    cut = sum(len(s.rows) for s in result.setups) + len(result.unreachable)
+    ref = machine if machine in ("seed", "seed-dm") else str(Path(machine).resolve())
+    entries = []
+    for k, s in enumerate(result.setups, start=1):
+        target = stem if k == 1 else stem.with_name(f"{stem.stem}-{k}{stem.suffix}")
+        name = f"{m.name}-{Path(toolpath).stem}-setup{'' if len(result.setups) == 1 else k}"
+        with atomic_output(target) as handle:
+            handle.write(setup_file(ref, name, s.placement, f"{Path(toolpath).name}, setup {k} of {len(result.setups)}"))
+        rows_file = None
+        if len(result.setups) > 1 or len(result.unreachable):
+            rows_file = target.with_suffix(".csv")
+            write_csv_rows(rows_file, path, s.rows)
+        q = s.placement.q
+        entries.append({"machine_file": str(target), "toolpath": str(rows_file or toolpath), "rows": len(s.rows),
+                        "centre": q[:3].tolist(), "yaw_deg": float(q[3]), "tilt_deg": q[4:].tolist(),
+                        "min_dexterity": s.placement.min_dexterity, "mean_dexterity": s.placement.mean_dexterity})
+        click.echo(f"setup {k}: {len(s.rows)} of {cut} cut rows; toolpath centre at ({q[0]:.4g}, {q[1]:.4g}, "
+                   f"{q[2]:.4g}) {m.length_unit}, yaw {q[3]:.1f} deg, tilt ({q[4]:.1f}, {q[5]:.1f}) deg; least "
+                   f"dexterity {s.placement.min_dexterity:.3f}, mean {s.placement.mean_dexterity:.3f}")
+        unit = f" --units {units}" if units and rows_file is None else ""   # (the rows file is in the machine unit)
+        click.echo(f"  pmcam plan {rows_file or toolpath} -m {target}{unit}")
+    share = (cut - len(result.unreachable)) / cut if cut else 0.0
+    click.echo(f"{len(result.setups)} setup(s) cover {cut - len(result.unreachable)} of {cut} cut rows ({share:.1%}) "
+               f"in {result.seconds:.1f} s")
+    out_rows = []
+    if len(result.unreachable) and result.last is not None:
+        import dataclasses
+
+        from pmcam.report import row_entry
+        last = result.last
+        whole = [dataclasses.replace(r, row=int(last.rows[r.row])) for r in last.reports]
+        out = set(int(r) for r in result.unreachable)
+        out_rows = [row_entry(path, r) for r in sorted(whole, key=lambda r: r.row) if r.row in out]
+        click.echo(f"{len(result.unreachable)} cut rows stay out (no setup makes them feasible; the last search's "
+                   "verdict on them):")
+        for line in format_ranges(row_ranges(out_rows)):
+            click.echo(line)
+    if json_path:
+        write_json(json_path, {"toolpath": toolpath, "machine": m.name, "cut_rows": cut, "setups": entries,
+                               "covered": cut - len(result.unreachable), "share": share,
+                               "unreachable": out_rows,
+                               "seconds": result.seconds})
+    if len(result.unreachable):
+        ctx.exit(1)

@@ -1,0 +1,299 @@
+"""Workpiece placement (``pmcam setup``): where a part sits on the machine so that its toolpath
+can be cut, and the setups a toolpath needs when one placement cannot hold it all.
+
+A placement is six numbers q = (cx, cy, cz, yaw, tx, ty): the bounding-box centre c of the
+toolpath's cut rows (workpiece frame) goes to (cx, cy, cz) in the base frame, the part first
+tilted by the rotation vector (tx, ty, 0) (deg; its length is clipped to the machine's
+``setup.tilt_max_deg``), then turned by ``yaw`` (deg) about the base z axis:
+``workpiece_in_base = T(cx, cy, cz) Rz(yaw) R(tx, ty) T(-c)``. Lengths in the machine unit.
+
+The search (:func:`find_placement`) is scipy's differential evolution over the machine's
+``[setup]`` bounds (narrowed by the caller), seeded for reproducibility. It scores a placement
+on a sample of the cut rows: the share of them feasible on a grid four times sparser than the
+resolution's (a proof for those rows: their states are states of the full grid), ties broken
+by the smallest of their best dexterities. The best few placements are then checked on every
+cut row as ``pmcam check`` checks rows, and ranked by the rows feasible, then the least
+dexterity, then the mean. :func:`find_setups` repeats the search on the rows still open, one
+setup at a time, until every row the machine can reach is covered.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .frames import transforms_to_poses
+from .machine import Machine
+from .resolve import PathPoses, ResolutionSettings, StateSpace, search_rows
+from .resolve.diagnostics import feasible_rows
+from .toolpath import Toolpath
+
+#: The search's sparse grid, as a multiple of the resolution's steps.
+SPARSE = 4
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The search box of q = (cx, cy, cz, yaw, tx, ty): ``low`` and ``high`` (6,); ``tilt_max``
+    (deg) bounds the length of (tx, ty)."""
+    low: np.ndarray
+    high: np.ndarray
+    tilt_max: float
+
+    @classmethod
+    def of(cls, machine: Machine, centre_x=None, centre_y=None, centre_z=None, yaw=None, tilt_max=None) -> "Bounds":
+        """The machine file's bounds, each narrowed where given ((min, max), or a tilt in deg)."""
+        b = machine.setup
+        low = np.array([*b.centre_min, b.yaw_deg[0], 0.0, 0.0])
+        high = np.array([*b.centre_max, b.yaw_deg[1], 0.0, 0.0])
+        for i, given in enumerate((centre_x, centre_y, centre_z, yaw)):
+            if given is not None:
+                low[i], high[i] = given
+        tilt = b.tilt_max_deg if tilt_max is None else float(tilt_max)
+        low[4:], high[4:] = -tilt, tilt
+        return cls(low, high, tilt)
+
+
+def rotation_z(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def tilt_rotation(tx: float, ty: float, tilt_max: float) -> np.ndarray:
+    """Rotation by the vector (tx, ty, 0) deg, its length clipped to ``tilt_max``."""
+    from scipy.spatial.transform import Rotation
+    v = np.array([tx, ty, 0.0])
+    length = float(np.linalg.norm(v))
+    if length > tilt_max > 0:
+        v *= tilt_max / length
+    elif tilt_max <= 0:
+        v[:] = 0.0
+    return Rotation.from_rotvec(np.radians(v)).as_matrix()
+
+
+def placement_transform(q, centre, tilt_max: float) -> np.ndarray:
+    """workpiece_in_base (4, 4) of placement q (6,) for a part whose cut rows' bounding-box
+    centre is ``centre`` (3,), workpiece frame."""
+    q = np.asarray(q, dtype=float)
+    out = np.eye(4)
+    out[:3, :3] = rotation_z(q[3]) @ tilt_rotation(q[4], q[5], tilt_max)
+    out[:3, 3] = q[:3] - out[:3, :3] @ np.asarray(centre, dtype=float)
+    return out
+
+
+def rows_of(toolpath: Toolpath, rows) -> Toolpath:
+    """The toolpath of the given rows (in order), a rapid (positioning) move to the first row
+    of each run of consecutive rows."""
+    rows = np.asarray(rows, dtype=int)
+    take = (lambda a: None if a is None else np.asarray(a)[rows])
+    rapid = np.asarray(toolpath.rapid)[rows].copy()
+    if len(rows):
+        rapid[0] = False
+        rapid[1:] |= np.diff(rows) != 1
+    return dataclasses.replace(toolpath, positions=np.asarray(toolpath.positions)[rows], axes=take(toolpath.axes),
+                               euler=take(toolpath.euler), torsion=take(toolpath.torsion),
+                               feed=np.asarray(toolpath.feed)[rows], rapid=rapid, lines=np.asarray(toolpath.lines)[rows])
+
+
+def cut_rows(toolpath: Toolpath) -> np.ndarray:
+    """Rows the tool cuts at (not the targets of rapid moves)."""
+    return np.flatnonzero(~np.asarray(toolpath.rapid, dtype=bool))
+
+
+def bounding_centre(toolpath: Toolpath, rows) -> np.ndarray:
+    p = np.asarray(toolpath.positions)[rows]
+    return (p.min(axis=0) + p.max(axis=0)) / 2
+
+
+def _sparse(settings: ResolutionSettings) -> ResolutionSettings:
+    return dataclasses.replace(settings, alpha_step_deg=settings.alpha_step_deg * SPARSE,
+                               torsion_step_deg=settings.torsion_step_deg * SPARSE)
+
+
+def _best_dexterity(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> np.ndarray:
+    """(n,) each row's best dexterity on the settings' grid in the machine's mode, -inf where
+    no state is feasible."""
+    path = PathPoses(machine, toolpath)
+    space = StateSpace(machine, path, settings)
+    out = np.empty(len(toolpath))
+    for a in range(0, len(toolpath), 256):
+        grid = space.grid(path.positions[a:a + 256], path.rotations[a:a + 256],
+                          None if path.pinned is None else path.pinned[a:a + 256])
+        out[a:a + 256] = grid.score.reshape(len(grid.score), -1).max(axis=1)
+    return out
+
+
+def score(q, machine: Machine, sample: Toolpath, centre, tilt_max: float, settings: ResolutionSettings) -> float:
+    """The search's energy (lower is better): minus the share of the sample feasible on the
+    sparse grid, less a tie-break below one row's worth by the least best dexterity."""
+    placed = machine.with_workpiece(placement_transform(q, centre, tilt_max))
+    best = _best_dexterity(placed, sample, settings)
+    ok = np.isfinite(best)
+    tie = float(np.clip(best[ok].min(), 0.0, 0.999)) if ok.any() else 0.0
+    return -(ok.sum() + 0.5 * tie) / len(sample)
+
+
+@dataclass
+class Placement:
+    """A placement and what it does: ``q`` (6,), ``workpiece_in_base`` (4, 4), ``rows`` the
+    rows asked about, ``feasible`` (len(rows),) each one's verdict by the full check, the
+    least and mean best dexterity of the feasible ones."""
+    q: np.ndarray
+    workpiece_in_base: np.ndarray
+    rows: np.ndarray
+    feasible: np.ndarray
+    min_dexterity: float
+    mean_dexterity: float
+    reports: list = field(default_factory=list)     # the infeasible rows' RowReports
+
+    @property
+    def share(self) -> float:
+        return float(self.feasible.mean()) if len(self.feasible) else 0.0
+
+    def rank(self) -> tuple:
+        return (int(self.feasible.sum()), self.min_dexterity, self.mean_dexterity)
+
+
+def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings) -> Placement:
+    """The full per-row check of ``rows`` at placement q (as ``pmcam check``)."""
+    transform = placement_transform(q, centre, tilt_max)
+    placed = machine.with_workpiece(transform)
+    sub = rows_of(toolpath, rows)
+    path = PathPoses(placed, sub)
+    space = StateSpace(placed, path, settings)
+    order = np.arange(len(sub))
+    proved = feasible_rows(space, settings, order)
+    reports = search_rows(space, order[~proved], StateSpace(placed, path, settings.finest(placed.geometry.r)))
+    feasible = proved.copy()
+    for r in reports:
+        feasible[r.row] = r.feasible
+    best = _best_dexterity(placed, rows_of(sub, np.flatnonzero(feasible)), _sparse(settings)) if feasible.any() else []
+    best = np.asarray(best)[np.isfinite(best)] if len(best) else np.zeros(0)
+    return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
+                     float(best.min()) if len(best) else 0.0, float(best.mean()) if len(best) else 0.0,
+                     [r for r in reports if not r.feasible])
+
+
+def _pool(jobs: int, scheduler: str | None):
+    """A map callable for scipy's ``workers`` and its closer."""
+    if scheduler:
+        from distributed import Client
+        client = Client(scheduler)
+        return (lambda f, xs: client.gather(client.map(f, list(xs), pure=False))), client.close
+    if jobs <= 1:
+        return map, lambda: None
+    from concurrent.futures import ProcessPoolExecutor
+    pool = ProcessPoolExecutor(max_workers=jobs)
+    return pool.map, pool.shutdown
+
+
+def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
+                   settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 160, seed: int = 0,
+                   evaluations: int = 1500, seconds: float = 45.0, jobs: int = 1, scheduler: str | None = None,
+                   candidates: int = 3, progress=None) -> Placement:
+    """The best placement for ``rows`` (default: every cut row) within ``bounds`` (module
+    docstring). ``evaluations`` and ``seconds`` bound the search; ``progress`` is called
+    with (evaluations done, evaluations at most)."""
+    from scipy.optimize import differential_evolution
+
+    rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
+    bounds = bounds or Bounds.of(machine)
+    centre = bounding_centre(toolpath, rows)
+    picked = rows[np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))]
+    energy = functools.partial(score, machine=machine, sample=rows_of(toolpath, picked), centre=centre,
+                               tilt_max=bounds.tilt_max, settings=_sparse(settings))
+    free = bounds.high > bounds.low
+    fixed = bounds.low.copy()
+
+    def full(x):
+        q = fixed.copy()
+        q[free] = x
+        return q
+    objective = functools.partial(_energy_of, energy, fixed, free)
+    started = time.perf_counter()
+    popsize = 8
+    per_generation = popsize * int(free.sum())
+    generations = max(1, evaluations // max(per_generation, 1) - 1)
+    mapper, close = _pool(jobs or os.cpu_count() or 1, scheduler)
+    done = [0]
+
+    def stop(intermediate_result=None):
+        done[0] += per_generation
+        if progress is not None:
+            progress(min(done[0], evaluations), evaluations)
+        return time.perf_counter() - started > seconds
+    try:
+        if free.any():
+            result = differential_evolution(objective, list(zip(bounds.low[free], bounds.high[free])), popsize=popsize,
+                                            maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
+                                            init="sobol", updating="deferred", workers=mapper, callback=stop)
+            order = np.argsort(result.population_energies)
+            tops = [full(result.population[i]) for i in order[:candidates]]
+        else:
+            tops = [fixed]
+    finally:
+        close()
+    verified = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings) for q in tops]
+    return max(verified, key=lambda p: p.rank())
+
+
+def _energy_of(energy, fixed, free, x):
+    q = fixed.copy()
+    q[free] = x
+    return energy(q)
+
+
+@dataclass
+class Setup:
+    """One setup: its placement and the rows (of the whole toolpath) it cuts."""
+    placement: Placement
+    rows: np.ndarray
+
+
+@dataclass
+class SetupPlan:
+    setups: list
+    unreachable: np.ndarray          # cut rows no setup could reach
+    seconds: float
+    last: Placement | None = None    # the last search's placement (its reports cover ``unreachable``)
+
+
+def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,
+                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, progress=None,
+                **search) -> SetupPlan:
+    """Setups one at a time, each placed for the cut rows still open and cutting those it
+    makes feasible, until every row is covered, ``count`` setups are made, or a new setup
+    would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
+    started = time.perf_counter()
+    open_rows = cut_rows(toolpath)
+    setups, placement = [], None
+    while len(open_rows) and (count is None or len(setups) < count):
+        placement = find_placement(machine, toolpath, open_rows, bounds, settings, progress=progress, **search)
+        covered = open_rows[placement.feasible]
+        if len(covered) < min_rows:
+            break
+        setups.append(Setup(placement, covered))
+        open_rows = open_rows[~placement.feasible]
+    return SetupPlan(setups, open_rows, time.perf_counter() - started, placement)
+
+
+def setup_file(machine_ref: str, name: str, placement: Placement, note: str = "") -> str:
+    """The TOML of a machine file that inherits from ``machine_ref`` and sets the workpiece
+    frame of ``placement``."""
+    pose = transforms_to_poses(placement.workpiece_in_base[None])[0]
+    origin = ", ".join(f"{v:.9g}" for v in pose[:3])
+    zyz = ", ".join(f"{v:.9g}" for v in np.degrees(pose[3:]))
+    q = placement.q
+    lines = [f"# written by pmcam setup{': ' + note if note else ''}",
+             f"# placement: toolpath centre at ({q[0]:.6g}, {q[1]:.6g}, {q[2]:.6g}), yaw {q[3]:.4g} deg, "
+             f"tilt ({q[4]:.4g}, {q[5]:.4g}) deg; {int(placement.feasible.sum())} of {len(placement.feasible)} "
+             "rows feasible",
+             f'inherits = "{machine_ref}"', f'name = "{name}"', "", "[workpiece]",
+             f"origin = [{origin}]", f"zyz_deg = [{zyz}]", ""]
+    return "\n".join(lines)

@@ -1,0 +1,92 @@
+"""pmcam setup: a part moved away from the workspace is put back, the machine files it writes
+inherit and round-trip, and several setups cover a toolpath longer than the workspace."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from pmcam.check import CheckOptions, run_check
+from pmcam.errors import MachineFileError
+from pmcam.inputs import InputOptions
+from pmcam.machine import read_machine
+from pmcam.setup import Bounds, cut_rows, find_placement, placement_transform, setup_file
+from pmcam.toolpath import read_toolpath
+from pmcam_cli.main import cli
+
+from conftest import SAMPLES
+
+FAST = dict(evaluations=80, seconds=60.0, sample=32, jobs=1, candidates=1)
+
+
+def test_a_machine_file_inherits_from_a_bundled_machine_and_from_a_file(tmp_path):
+    (tmp_path / "a.toml").write_text('inherits = "seed-dm"\nname = "a"\n[workpiece]\norigin = [0.1, 0.2, 2.1]\n')
+    (tmp_path / "b.toml").write_text('inherits = "a.toml"\nname = "b"\n[tool]\nretract = 0.2\n')
+    b = read_machine(tmp_path / "b.toml")
+    assert (b.name, b.length_unit, b.retract) == ("b", "dm", 0.2)
+    np.testing.assert_array_equal(b.workpiece_in_base[:3, 3], [0.1, 0.2, 2.1])
+    (tmp_path / "c.toml").write_text('inherits = "c.toml"\n')
+    with pytest.raises(MachineFileError, match="inherit from each other in a loop"):
+        read_machine(tmp_path / "c.toml")
+    (tmp_path / "d.toml").write_text("inherits = 3\n")
+    with pytest.raises(MachineFileError, match="expected a machine name or file, got 3"):
+        read_machine(tmp_path / "d.toml")
+    (tmp_path / "e.toml").write_text("[setup]\ncentre_min = [0.0, 0.0, 3.0]\n")
+    with pytest.raises(MachineFileError, match=r"setup.centre_min\[2\]"):
+        read_machine(tmp_path / "e.toml")
+
+
+def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_trips(seed, tmp_path):
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
+    rows = cut_rows(toolpath)
+    moved = np.array([0.9, -0.5, 2.03, 50.0, 0.0, 0.0])       # every cut row was feasible at (0, 0, 2.03)
+    away = seed.with_workpiece(placement_transform(moved, [0.0, 0.0, 2.03], 30.0))
+    assert (~find_placement(seed, toolpath, bounds=Bounds(moved, moved, 30.0), **FAST).feasible).sum() > 100
+    found = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
+    assert found.feasible.all() and len(found.feasible) == len(rows)
+    written = tmp_path / "back.toml"
+    written.write_text(setup_file("seed", "back", found))
+    back = read_machine(written)
+    np.testing.assert_allclose(back.workpiece_in_base, found.workpiece_in_base, atol=1e-8)
+    assert back.settings["actuators"] == seed.settings["actuators"] and back.name == "back"
+    check = run_check(SAMPLES / "helix_5axis.csv", CheckOptions(InputOptions(machine=str(written))))
+    assert check.infeasible == 0                                   # pmcam check agrees, row by row
+    again = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
+    np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
+
+
+def line(path, length=3.0, n=121):
+    """A five-axis line along x at z 2, the tool tilted 30 deg: longer than the workspace."""
+    x = np.linspace(-length / 2, length / 2, n)
+    axis = [np.sin(np.radians(30.0)), 0.0, np.cos(np.radians(30.0))]
+    with open(path, "w") as f:
+        f.write("x,y,z,i,j,k\n")
+        for v in x:
+            f.write(f"{v:.6f},0,2.0,{axis[0]:.9f},{axis[1]:.9f},{axis[2]:.9f}\n")
+    return path
+
+
+def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_file_check_takes(tmp_path):
+    path = line(tmp_path / "line.csv")
+    one = CliRunner().invoke(cli, ["setup", str(path), "-o", str(tmp_path / "one.toml"), "--tilt-max", "0",
+                                   "--evaluations", "80", "--sample", "40", "--jobs", "1"])
+    assert one.exit_code == 1                                      # one setup cannot hold it
+    assert "cut rows stay out (no setup makes them feasible; the last search's verdict on them):" in one.output
+    out = tmp_path / "line-setup.toml"
+    result = CliRunner().invoke(cli, ["setup", str(path), "--setups", "auto", "-o", str(out), "--tilt-max", "0",
+                                      "--evaluations", "120", "--sample", "40", "--jobs", "1",
+                                      "--json", str(tmp_path / "setup.json")])
+    assert result.exit_code == 0, result.output
+    report = json.loads((tmp_path / "setup.json").read_text())
+    assert report["covered"] == report["cut_rows"] == 121 and report["share"] == 1.0 and len(report["setups"]) >= 2
+    assert f"{len(report['setups'])} setup(s) cover 121 of 121 cut rows (100.0%)" in result.output
+    for entry in report["setups"]:
+        machine, rows = entry["machine_file"], entry["toolpath"]
+        assert f"pmcam plan {rows} -m {machine}" in result.output
+        check = CliRunner().invoke(cli, ["check", rows, "-m", machine])
+        assert check.exit_code == 0, check.output
+        assert read_machine(machine).settings["geometry"] == read_machine("seed").settings["geometry"]
+    assert sum(e["rows"] for e in report["setups"]) == 121            # every row once, in one setup
+    bad = CliRunner().invoke(cli, ["setup", str(path), "--setups", "0"])
+    assert bad.exit_code == 2 and "expected at least 1, got 0" in bad.output
