@@ -29,7 +29,7 @@ def main():
     parser.add_argument("dir", nargs="?", default=str(Path(__file__).parent.parent.parent / "shared" / "realpaths"))
     parser.add_argument("--setups-max", type=int, default=6)
     args = parser.parse_args()
-    print(f"{'toolpath':<36} {'tool':<10} {'rows':>6} {'centred':>8} {'best':>7} {'search s':>9} "
+    print(f"{'toolpath':<36} {'tool':<10} {'rows':>6} {'centred':>8} {'best':>7} {'either':>7} {'search s':>9} "
           f"{'setups':>7} {'covered':>8} {'setups s':>9}")
     for name, units in FILES:
         for label, machine_ref in MACHINES:
@@ -44,7 +44,8 @@ def main():
             search = time.perf_counter() - t
             plan = find_setups(machine, toolpath, args.setups_max, Bounds.of(machine), jobs=0)
             covered = 1 - len(plan.unreachable) / len(rows)
-            print(f"{name:<36} {label:<10} {len(rows):>6} {centred:>8.1%} {best.share:>7.1%} {search:>9.1f} "
+            print(f"{name:<36} {label:<10} {len(rows):>6} {centred:>8.1%} {best.share:>7.1%} "
+                  f"{best.share_either_mode:>7.1%} {search:>9.1f} "
                   f"{len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}", flush=True)
 
 

@@ -52,8 +52,14 @@ def _print_report(outcome, toolpath: str, objective: str) -> None:
 @click.option("--layout", "layout_path", type=click.Path(dir_okay=False),
               help="Write a Foxglove layout for the log (3D scene, actuators against their limits, "
                    "dexterity, feed, the Log panel) as JSON.")
+@click.option("--setup", "setup", type=click.Choice(["auto"]), default=None,
+              help="Place the workpiece first (as pmcam setup, one setup), write the placement as "
+                   "TOOLPATH-setup.toml beside the log, and plan with it.")
+@click.option("--setup-evaluations", type=click.IntRange(min=50), default=2000, show_default=True,
+              help="Placements --setup auto may try.")
 @click.pass_context
-def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, layout_path, **kw):
+def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, layout_path, setup, setup_evaluations,
+            **kw):
     """Plan TOOLPATH: choose the centre-limb angle (and the torsion of five-axis input)
     smoothly along the whole path, within every workspace constraint, and time the seven
     actuators within their velocity, acceleration and jerk limits and the feed.
@@ -71,6 +77,23 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, la
     options = plan_options_from(kw, log=output, json=json_path, map=map_path, setpoints=setpoints, plot=plot_path,
                                 layout=layout_path,
                                 command="pmcam " + " ".join(shlex.quote(a) for a in argv))
+    if setup == "auto":
+        import dataclasses
+        from pathlib import Path
+
+        from pmcam.setup import place_and_write
+        if options.inputs.work_offset is not None:
+            raise click.UsageError("--setup auto places the workpiece itself; it does not take --work-offset")
+        log_dir = Path(output).parent if output else Path(".")
+        target = log_dir / f"{Path(toolpath).stem}-setup.toml"
+        i = options.inputs
+        placed = place_and_write(i.machine, toolpath, target, units=i.units, fmt=i.fmt, tool_axis=i.tool_axis,
+                                 evaluations=setup_evaluations, jobs=0)
+        q = placed.q
+        click.echo(f"setup: {int(placed.feasible.sum())} of {len(placed.feasible)} cut rows feasible with the toolpath "
+                   f"centre at ({q[0]:.4g}, {q[1]:.4g}, {q[2]:.4g}), yaw {q[3]:.1f} deg, tilt ({q[4]:.1f}, {q[5]:.1f}) deg; "
+                   f"written to {target}")
+        options = dataclasses.replace(options, inputs=dataclasses.replace(i, machine=str(target)))
     steps = 1000
     with progress_bar(ctx, "plan", steps, show_stage=True) as update:
         outcome = run_plan(toolpath, options, lambda stage, fraction: update(steps * overall_progress(stage, fraction),

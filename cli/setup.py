@@ -48,11 +48,11 @@ def _count(ctx, param, value):
 @click.option("--yaw", callback=_pair, metavar="MIN,MAX", help="Rotation about the base z axis, deg.")
 @click.option("--tilt-max", type=click.FloatRange(min=0, max=90), default=None, help="Largest tilt of the part, deg (0: none).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the search (same seed, same result).")
-@click.option("--evaluations", type=click.IntRange(min=50), default=1500, show_default=True,
-              help="Placements the search may try per setup.")
-@click.option("--seconds", type=click.FloatRange(min=1), default=45.0, show_default=True,
-              help="Time the search may take per setup (then it verifies its best).")
-@click.option("--sample", type=click.IntRange(min=8), default=160, show_default=True,
+@click.option("--evaluations", type=click.IntRange(min=50), default=2000, show_default=True,
+              help="Placements the search tries per setup (the same seed and count, the same result).")
+@click.option("--seconds", type=click.FloatRange(min=1), default=None,
+              help="Stop each setup's search after so long (then the result depends on the machine's speed).")
+@click.option("--sample", type=click.IntRange(min=8), default=64, show_default=True,
               help="Cut rows the search scores a placement on (every cut row is checked at the end).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None, help="Parallel processes (default: all cores).")
 @click.option("--scheduler", metavar="ADDRESS", help="Run on an existing Dask distributed cluster.")
@@ -68,7 +68,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     from pmcam.io import atomic_output, write_json
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
-    from pmcam.setup import Bounds, find_setups, setup_file
+    from pmcam.setup import Bounds, find_setups, machine_reference, setup_file
     from pmcam.toolpath import read_toolpath, write_csv_rows
 
     from .format import format_ranges
@@ -83,7 +83,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         result = find_setups(m, path, None if count == "auto" else (count or 1), bounds,
                              progress=lambda done, total: update(done), **search)
     cut = sum(len(s.rows) for s in result.setups) + len(result.unreachable)
-    ref = machine if machine in ("seed", "seed-dm") else str(Path(machine).resolve())
+    ref = machine_reference(machine)
     entries = []
     for k, s in enumerate(result.setups, start=1):
         target = stem if k == 1 else stem.with_name(f"{stem.stem}-{k}{stem.suffix}")

@@ -25,6 +25,7 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -156,23 +157,39 @@ class Placement:
     def share(self) -> float:
         return float(self.feasible.mean()) if len(self.feasible) else 0.0
 
+    @property
+    def share_either_mode(self) -> float:
+        """The share feasible in either working mode (the rows infeasible in the rest's mode
+        but feasible in the other count too): a plan cannot use them, a reference model that
+        ignores the modes does."""
+        other = sum(1 for r in self.reports if r.modes)
+        return float((self.feasible.sum() + other) / len(self.feasible)) if len(self.feasible) else 0.0
+
     def rank(self) -> tuple:
         return (int(self.feasible.sum()), self.min_dexterity, self.mean_dexterity)
 
 
-def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings) -> Placement:
-    """The full per-row check of ``rows`` at placement q (as ``pmcam check``)."""
+def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings,
+           detail: bool = True) -> Placement:
+    """The per-row check of ``rows`` at placement q: with ``detail`` exactly as ``pmcam
+    check`` (the rows the sparser grids do not prove searched on the full grid, then on the
+    finest where they miss by little, each infeasible row's report kept); without, the full
+    grid's verdict alone (for ranking candidates)."""
     transform = placement_transform(q, centre, tilt_max)
     placed = machine.with_workpiece(transform)
     sub = rows_of(toolpath, rows)
     path = PathPoses(placed, sub)
     space = StateSpace(placed, path, settings)
     order = np.arange(len(sub))
-    proved = feasible_rows(space, settings, order)
-    reports = search_rows(space, order[~proved], StateSpace(placed, path, settings.finest(placed.geometry.r)))
-    feasible = proved.copy()
-    for r in reports:
-        feasible[r.row] = r.feasible
+    feasible = feasible_rows(space, settings, order)
+    reports = []
+    if detail:
+        reports = search_rows(space, order[~feasible], StateSpace(placed, path, settings.finest(placed.geometry.r)))
+        for r in reports:
+            feasible[r.row] = r.feasible
+    else:
+        todo = order[~feasible]
+        feasible[todo] = np.isfinite(_best_dexterity(placed, rows_of(sub, todo), settings)) if len(todo) else []
     best = _best_dexterity(placed, rows_of(sub, np.flatnonzero(feasible)), _sparse(settings)) if feasible.any() else []
     best = np.asarray(best)[np.isfinite(best)] if len(best) else np.zeros(0)
     return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
@@ -194,12 +211,13 @@ def _pool(jobs: int, scheduler: str | None):
 
 
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
-                   settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 160, seed: int = 0,
-                   evaluations: int = 1500, seconds: float = 45.0, jobs: int = 1, scheduler: str | None = None,
-                   candidates: int = 3, progress=None) -> Placement:
+                   settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 64, seed: int = 0,
+                   evaluations: int = 2000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
+                   candidates: int = 3, popsize: int = 16, progress=None) -> Placement:
     """The best placement for ``rows`` (default: every cut row) within ``bounds`` (module
-    docstring). ``evaluations`` and ``seconds`` bound the search; ``progress`` is called
-    with (evaluations done, evaluations at most)."""
+    docstring). ``evaluations`` bounds the search (the same seed and evaluations, the same
+    placement); ``seconds``, where given, stops it sooner on a slow machine, at the price of
+    that reproducibility. ``progress`` is called with (evaluations done, evaluations at most)."""
     from scipy.optimize import differential_evolution
 
     rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
@@ -217,9 +235,12 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         return q
     objective = functools.partial(_energy_of, energy, fixed, free)
     started = time.perf_counter()
-    popsize = 8
-    per_generation = popsize * int(free.sum())
+    # scipy's Sobol start rounds the population up to a power of two
+    per_generation = 2 ** math.ceil(math.log2(max(2, popsize * int(free.sum()))))
     generations = max(1, evaluations // max(per_generation, 1) - 1)
+    # the part centred over the machine's axis at the paper's mid height, untilted: a start
+    # the search keeps among its candidates, so that it never ends below it
+    start = np.clip([0.0, 0.0, 2.1 * machine.geometry.c / 2.0, 0.0, 0.0, 0.0], bounds.low, bounds.high)
     mapper, close = _pool(jobs or os.cpu_count() or 1, scheduler)
     done = [0]
 
@@ -227,20 +248,23 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         done[0] += per_generation
         if progress is not None:
             progress(min(done[0], evaluations), evaluations)
-        return time.perf_counter() - started > seconds
+        return seconds is not None and time.perf_counter() - started > seconds
     try:
         if free.any():
             result = differential_evolution(objective, list(zip(bounds.low[free], bounds.high[free])), popsize=popsize,
                                             maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
-                                            init="sobol", updating="deferred", workers=mapper, callback=stop)
+                                            init="sobol", updating="deferred", workers=mapper, callback=stop,
+                                            x0=start[free])
             order = np.argsort(result.population_energies)
-            tops = [full(result.population[i]) for i in order[:candidates]]
+            tops = [full(result.population[i]) for i in order[:candidates]] + [start]
         else:
             tops = [fixed]
     finally:
         close()
-    verified = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings) for q in tops]
-    return max(verified, key=lambda p: p.rank())
+    if len(tops) > 1:
+        ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False) for q in tops]
+        tops = [max(ranked, key=lambda p: p.rank()).q]
+    return verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings)
 
 
 def _energy_of(energy, fixed, free, x):
@@ -297,3 +321,26 @@ def setup_file(machine_ref: str, name: str, placement: Placement, note: str = ""
              f'inherits = "{machine_ref}"', f'name = "{name}"', "", "[workpiece]",
              f"origin = [{origin}]", f"zyz_deg = [{zyz}]", ""]
     return "\n".join(lines)
+
+
+def machine_reference(machine: str) -> str:
+    """How a setup file names the machine it inherits from: a bundled name, or the file's
+    absolute path (so the setup file may live anywhere)."""
+    from .machine import BUNDLED
+    return machine if machine in BUNDLED else str(Path(machine).resolve())
+
+
+def place_and_write(machine_ref: str, toolpath_path, target, *, units=None, fmt: str = "auto", tool_axis=None,
+                    **search) -> Placement:
+    """The best single placement for a toolpath file, written as a machine file at ``target``
+    that inherits from ``machine_ref`` (``pmcam plan --setup auto``)."""
+    from .io import atomic_output
+    from .rest import load_machine
+    from .toolpath import read_toolpath
+    machine = load_machine(machine_ref)
+    toolpath = read_toolpath(toolpath_path, machine, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
+    placement = find_placement(machine, toolpath, **search)
+    with atomic_output(target) as handle:
+        handle.write(setup_file(machine_reference(machine_ref), f"{machine.name}-{Path(toolpath_path).stem}-setup",
+                                placement, f"{Path(toolpath_path).name}, for pmcam plan --setup auto"))
+    return placement

@@ -17,7 +17,7 @@ from pmcam_cli.main import cli
 
 from conftest import SAMPLES
 
-FAST = dict(evaluations=80, seconds=60.0, sample=32, jobs=1, candidates=1)
+FAST = dict(evaluations=80, sample=32, jobs=1, candidates=1, popsize=8)
 
 
 def test_a_machine_file_inherits_from_a_bundled_machine_and_from_a_file(tmp_path):
@@ -90,3 +90,21 @@ def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_fil
     assert sum(e["rows"] for e in report["setups"]) == 121            # every row once, in one setup
     bad = CliRunner().invoke(cli, ["setup", str(path), "--setups", "0"])
     assert bad.exit_code == 2 and "expected at least 1, got 0" in bad.output
+
+
+def test_plan_setup_auto_places_the_part_and_plans_with_the_written_file(tmp_path):
+    """The helix moved 0.9 along x by its machine file: infeasible as it stands, planned
+    after --setup auto, with the setup file beside the log."""
+    (tmp_path / "moved.toml").write_text('inherits = "seed"\nname = "moved"\n[workpiece]\norigin = [0.9, 0.0, 0.0]\n')
+    rows = [r for r in (SAMPLES / "helix_5axis.csv").read_text().splitlines() if not r.startswith("#")]
+    short = tmp_path / "helix.csv"
+    short.write_text("\n".join(rows[:31]) + "\n")                 # the header and 30 rows
+    assert run_check(short, CheckOptions(InputOptions(machine=str(tmp_path / "moved.toml")))).infeasible > 10
+    result = CliRunner().invoke(cli, ["plan", str(short), "-m", str(tmp_path / "moved.toml"), "--setup", "auto",
+                                      "--setup-evaluations", "50", "-o", str(tmp_path / "b.mcap")])
+    assert result.exit_code == 0, result.output
+    assert f"written to {tmp_path / 'helix-setup.toml'}" in result.output and (tmp_path / "b.mcap").exists()
+    written = read_machine(tmp_path / "helix-setup.toml")
+    assert written.settings["workpiece"]["origin"] != [0.9, 0.0, 0.0]
+    bad = CliRunner().invoke(cli, ["plan", str(short), "--setup", "auto", "--work-offset", "0,0,0"])
+    assert bad.exit_code == 2 and "does not take --work-offset" in bad.output

@@ -24,9 +24,9 @@ PUBLISHED = resources.files("pmcam.log").joinpath("foxglove")
 
 @pytest.fixture(scope="module")
 def log(tmp_path_factory):
-    """A five-axis plan with rapids (positioning moves between cuts), at the default rates."""
-    out = tmp_path_factory.mktemp("scene") / "rapids.mcap"
-    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "rapids_5axis.csv"), "-o", str(out), "--start-time", "0",
+    """A five-axis plan (positioning moves from and to rest around the cut), at the default rates."""
+    out = tmp_path_factory.mktemp("scene") / "helix.mcap"
+    result = CliRunner().invoke(cli, ["plan", str(SAMPLES / "helix_5axis.csv"), "-o", str(out), "--start-time", "0",
                                       "--layout", str(out.with_suffix(".json"))])
     assert result.exit_code == 0, result.output
     return out
@@ -147,7 +147,9 @@ def test_the_scene_is_small_per_minute_of_cycle(log):
     duration = (topics["/joints"][-1][0] - topics["/joints"][0][0]) / 1e9
     scene = sum(len(json.dumps(m, separators=(",", ":"))) for _, m in topics["/scene"])
     assert scene / (duration / 60) < 8e6            # bytes per minute of cycle, before compression
-    assert log.stat().st_size / (duration / 60) < 3e6          # the whole log, compressed
+    with open(log, "rb") as f:
+        compressed = sum(c.compressed_size for c in make_reader(f).get_summary().chunk_indexes)
+    assert compressed / (duration / 60) < 3e6                      # every message, compressed
 
 
 def test_colours_follow_the_stroke_and_the_dexterity():
