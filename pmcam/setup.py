@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ import numpy as np
 
 from .frames import transforms_to_poses
 from .machine import Machine
+from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace, search_rows
 from .resolve.diagnostics import feasible_rows
 from .toolpath import Toolpath
@@ -197,19 +197,6 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
                      [r for r in reports if not r.feasible])
 
 
-def _pool(jobs: int, scheduler: str | None):
-    """A map callable for scipy's ``workers`` and its closer."""
-    if scheduler:
-        from distributed import Client
-        client = Client(scheduler)
-        return (lambda f, xs: client.gather(client.map(f, list(xs), pure=False))), client.close
-    if jobs <= 1:
-        return map, lambda: None
-    from concurrent.futures import ProcessPoolExecutor
-    pool = ProcessPoolExecutor(max_workers=jobs)
-    return pool.map, pool.shutdown
-
-
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
                    settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 64, seed: int = 0,
                    evaluations: int = 2000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
@@ -241,7 +228,6 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     # the part centred over the machine's axis at the paper's mid height, untilted: a start
     # the search keeps among its candidates, so that it never ends below it
     start = np.clip([0.0, 0.0, 2.1 * machine.geometry.c / 2.0, 0.0, 0.0, 0.0], bounds.low, bounds.high)
-    mapper, close = _pool(jobs or os.cpu_count() or 1, scheduler)
     done = [0]
 
     def stop(intermediate_result=None):
@@ -249,18 +235,16 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         if progress is not None:
             progress(min(done[0], evaluations), evaluations)
         return seconds is not None and time.perf_counter() - started > seconds
-    try:
-        if free.any():
+    if free.any():
+        with mapper(jobs, scheduler) as pool:
             result = differential_evolution(objective, list(zip(bounds.low[free], bounds.high[free])), popsize=popsize,
                                             maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
-                                            init="sobol", updating="deferred", workers=mapper, callback=stop,
+                                            init="sobol", updating="deferred", workers=pool.map, callback=stop,
                                             x0=start[free])
-            order = np.argsort(result.population_energies)
-            tops = [full(result.population[i]) for i in order[:candidates]] + [start]
-        else:
-            tops = [fixed]
-    finally:
-        close()
+        order = np.argsort(result.population_energies)
+        tops = [full(result.population[i]) for i in order[:candidates]] + [start]
+    else:
+        tops = [fixed]
     if len(tops) > 1:
         ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False) for q in tops]
         tops = [max(ranked, key=lambda p: p.rank()).q]

@@ -10,13 +10,13 @@ size), which lies inside the workspace of ``seed``.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..machine import Machine
+from ..parallel import mapper
 from .boundary import Lattice, search
 from .kinds import FLAGS, Kind, best_fixed_alpha, default_kinds, kind_flags
 from .sampling import axis_values
@@ -110,29 +110,6 @@ def _flags(machine, kinds, alphas, fixed, points, need) -> np.ndarray:
     return out
 
 
-def _parallel(settings: SurveySettings, work):
-    """``evaluate(points)`` over ``work(points)``, split among processes or Dask workers."""
-    jobs = settings.jobs or os.cpu_count() or 1
-    if settings.scheduler:
-        from distributed import Client
-        client = Client(settings.scheduler)
-
-        def evaluate(points, need):
-            k = max(1, min(len(points) // 64, 4 * len(client.ncores())))
-            futures = client.map(work, np.array_split(points, k), np.array_split(need, k), pure=False)
-            return np.concatenate(client.gather(futures))
-        return evaluate, client.close
-    if jobs <= 1:
-        return work, lambda: None
-    from concurrent.futures import ProcessPoolExecutor
-    pool = ProcessPoolExecutor(max_workers=jobs)
-
-    def evaluate(points, need):
-        k = max(1, min(len(points) // 32, 4 * jobs))
-        return np.concatenate(list(pool.map(work, np.array_split(points, k), np.array_split(need, k))))
-    return evaluate, pool.shutdown
-
-
 def survey(machine: Machine, settings: SurveySettings = SurveySettings(), progress=None) -> Survey:
     """Search every kind's region (module docstring). ``progress`` is called with the number
     of positions evaluated so far."""
@@ -150,19 +127,21 @@ def survey(machine: Machine, settings: SurveySettings = SurveySettings(), progre
                      axis=-1).reshape(-1, 3)
     fixed = [best_fixed_alpha(machine, k, pilot, alphas) for k in kinds]
     work = functools.partial(_flags, machine, kinds, alphas, fixed)
-    evaluate, close = _parallel(settings, work)
     done = [0]
 
     def counted(n):
         done[0] += n
         if progress is not None:
             progress(done[0])
-    try:
+    with mapper(settings.jobs, settings.scheduler) as pool:
+        def evaluate(points, need):
+            if pool.workers <= 1:
+                return work(points, need)
+            k = max(1, min(len(points) // 32, 4 * pool.workers))
+            return np.concatenate(pool.map(work, np.array_split(points, k), np.array_split(need, k)))
         start = np.asarray(settings.box, dtype=float) if settings.box is not None else box
         lattice = search(evaluate, start, step, len(FLAGS) * len(kinds), groups=len(kinds), levels=settings.levels,
                          grow=settings.box is None, limit=reach(machine), progress=counted)
-    finally:
-        close()
     return Survey(machine.name, settings, kinds, alphas, fixed, lattice, done[0],
                   time.perf_counter() - started, grown=settings.box is None)
 
