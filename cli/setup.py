@@ -69,7 +69,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
     from pmcam.setup import Bounds, find_setups, machine_reference, setup_file
-    from pmcam.toolpath import read_toolpath, write_csv_rows
+    from pmcam.toolpath import read_toolpath, write_csv
 
     from .format import format_ranges
     from .progress import progress_bar
@@ -93,7 +93,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         rows_file = None
         if len(result.setups) > 1 or len(result.unreachable):
             rows_file = target.with_suffix(".csv")
-            write_csv_rows(rows_file, path, s.rows)
+            write_csv(rows_file, path.take(s.rows))
         q = s.placement.q
         entries.append({"machine_file": str(target), "toolpath": str(rows_file or toolpath), "rows": len(s.rows),
                         "centre": q[:3].tolist(), "yaw_deg": float(q[3]), "tilt_deg": q[4:].tolist(),

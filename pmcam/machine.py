@@ -1,7 +1,8 @@
 """The machine model: geometry, actuator limits, thresholds, tool and workpiece frames.
 
 A machine file is TOML (spec/interfaces.md, "Machine files"). A user's file may set any
-subset of keys and inherits the rest from the bundled ``seed`` machine. Every length is
+subset of keys and inherits the rest from the bundled ``seed`` machine, or from the machine
+its ``inherits`` key names. Every length is
 in the machine's ``length_unit``; velocities are per second, accelerations per second
 squared, jerks per second cubed; angles in files are degrees and in this module's
 attributes radians unless the name ends in ``_deg``. Feeds are length units per minute.
@@ -123,10 +124,7 @@ class Machine:
     @classmethod
     def from_toml_text(cls, text: str, *, source: str = "<string>") -> "Machine":
         """Parse a machine file's text (as :meth:`from_toml`)."""
-        try:
-            tree = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+        tree = _load_toml(text, source)
         return _build(_merge(_parent_tree(tree, source), tree, source, prefix=""), source)
 
     def with_work_offset(self, origin) -> "Machine":
@@ -191,8 +189,7 @@ def read_machine(name_or_path: str | os.PathLike | None = None) -> Machine:
         name_or_path = "seed"
     name = str(name_or_path)
     if name in BUNDLED:
-        text = resources.files("pmcam").joinpath("machines", f"{name}.toml").read_text("utf-8")
-        return Machine.from_toml_text(text, source=name)
+        return Machine.from_toml_text(_bundled_text(name), source=name)
     path = Path(name)
     if not path.exists():
         raise MachineFileError(path, "", "no such machine file (bundled machines: "
@@ -202,9 +199,19 @@ def read_machine(name_or_path: str | os.PathLike | None = None) -> Machine:
 
 # --- parsing --------------------------------------------------------------------
 
+def _bundled_text(name: str) -> str:
+    return resources.files("pmcam").joinpath("machines", f"{name}.toml").read_text("utf-8")
+
+
+def _load_toml(text: str, source: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+
+
 def _seed_tree() -> dict:
-    text = resources.files("pmcam").joinpath("machines", "seed.toml").read_text("utf-8")
-    return tomllib.loads(text)
+    return tomllib.loads(_bundled_text("seed"))
 
 
 def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:
@@ -217,17 +224,14 @@ def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:
     if not isinstance(parent, str) or not parent:
         raise MachineFileError(source, "inherits", f"expected a machine name or file, got {parent!r}")
     if parent in BUNDLED:
-        text = resources.files("pmcam").joinpath("machines", f"{parent}.toml").read_text("utf-8")
+        text = _bundled_text(parent)
     else:
         path = Path(parent) if Path(parent).is_absolute() or source.startswith("<") else Path(source).parent / parent
         if depth > 8 or not path.is_file():
             raise MachineFileError(source, "inherits", f"no machine file {path}" if depth <= 8
                                    else "machine files inherit from each other in a loop")
         text, source = path.read_text(encoding="utf-8"), str(path)
-    try:
-        parent_tree = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+    parent_tree = _load_toml(text, source)
     return _merge(_parent_tree(parent_tree, source, depth + 1), parent_tree, source, prefix="")
 
 
@@ -363,11 +367,10 @@ def _build(tree: dict, source: str) -> Machine:
     setup = SetupBounds(_vector(tree, "setup.centre_min", source, 3), _vector(tree, "setup.centre_max", source, 3),
                         _vector(tree, "setup.yaw_deg", source, 2),
                         _number(tree, "setup.tilt_max_deg", source, nonnegative=True))
-    for i in range(3):
-        if setup.centre_min[i] > setup.centre_max[i]:
-            raise MachineFileError(source, f"setup.centre_min[{i}]", "min above max (setup.centre_max)")
-    if setup.yaw_deg[0] > setup.yaw_deg[1]:
-        raise MachineFileError(source, "setup.yaw_deg", "min above max")
+    for key, low, high in [*((f"centre_min[{i}]", setup.centre_min[i], setup.centre_max[i]) for i in range(3)),
+                           ("yaw_deg", *setup.yaw_deg)]:
+        if low > high:
+            raise MachineFileError(source, f"setup.{key}", "min above max" + (" (setup.centre_max)" if "[" in key else ""))
     rest = _vector(tree, "rest.pose", source, 6).copy()
     rest[3:] = np.radians(rest[3:])
     rest.setflags(write=False)

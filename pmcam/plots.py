@@ -100,9 +100,7 @@ def workspace_figure(survey, path, heights) -> None:
                 ax2.contour(x, y, region.astype(float), levels=[0.5], colors=colours[i % len(colours)])
                 ax2.plot([], [], color=colours[i % len(colours)], label=kind.name)
         for name, style in (("fixed_alpha", "--"), ("peripheral_only", ":")):
-            f = survey.flag(0, name)
-            k = int(np.clip(round((zz - lat.origin[2]) / lat.h), 0, lat.shape[2] - 1))
-            region = lat.flags[:, :, k, f].T
+            zz, x, y, region = sections(survey, 0, [z], name)[0]
             if region.any():
                 ax2.contour(x, y, region.astype(float), levels=[0.5], colors="k", linestyles=style, linewidths=0.8)
                 ax2.plot([], [], color="k", ls=style, lw=0.8, label=f"maximal, {name.replace('_', ' ')}")

@@ -88,20 +88,6 @@ def placement_transform(q, centre, tilt_max: float) -> np.ndarray:
     return out
 
 
-def rows_of(toolpath: Toolpath, rows) -> Toolpath:
-    """The toolpath of the given rows (in order), a rapid (positioning) move to the first row
-    of each run of consecutive rows."""
-    rows = np.asarray(rows, dtype=int)
-    take = (lambda a: None if a is None else np.asarray(a)[rows])
-    rapid = np.asarray(toolpath.rapid)[rows].copy()
-    if len(rows):
-        rapid[0] = False
-        rapid[1:] |= np.diff(rows) != 1
-    return dataclasses.replace(toolpath, positions=np.asarray(toolpath.positions)[rows], axes=take(toolpath.axes),
-                               euler=take(toolpath.euler), torsion=take(toolpath.torsion),
-                               feed=np.asarray(toolpath.feed)[rows], rapid=rapid, lines=np.asarray(toolpath.lines)[rows])
-
-
 def cut_rows(toolpath: Toolpath) -> np.ndarray:
     """Rows the tool cuts at (not the targets of rapid moves)."""
     return np.flatnonzero(~np.asarray(toolpath.rapid, dtype=bool))
@@ -177,7 +163,7 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     grid's verdict alone (for ranking candidates)."""
     transform = placement_transform(q, centre, tilt_max)
     placed = machine.with_workpiece(transform)
-    sub = rows_of(toolpath, rows)
+    sub = toolpath.take(rows)
     path = PathPoses(placed, sub)
     space = StateSpace(placed, path, settings)
     order = np.arange(len(sub))
@@ -189,8 +175,8 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
             feasible[r.row] = r.feasible
     else:
         todo = order[~feasible]
-        feasible[todo] = np.isfinite(_best_dexterity(placed, rows_of(sub, todo), settings)) if len(todo) else []
-    best = _best_dexterity(placed, rows_of(sub, np.flatnonzero(feasible)), _sparse(settings)) if feasible.any() else []
+        feasible[todo] = np.isfinite(_best_dexterity(placed, sub.take(todo), settings)) if len(todo) else []
+    best = _best_dexterity(placed, sub.take(np.flatnonzero(feasible)), _sparse(settings)) if feasible.any() else []
     best = np.asarray(best)[np.isfinite(best)] if len(best) else np.zeros(0)
     return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
                      float(best.min()) if len(best) else 0.0, float(best.mean()) if len(best) else 0.0,
@@ -211,7 +197,7 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     bounds = bounds or Bounds.of(machine)
     centre = bounding_centre(toolpath, rows)
     picked = rows[np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))]
-    energy = functools.partial(score, machine=machine, sample=rows_of(toolpath, picked), centre=centre,
+    energy = functools.partial(score, machine=machine, sample=toolpath.take(picked), centre=centre,
                                tilt_max=bounds.tilt_max, settings=_sparse(settings))
     free = bounds.high > bounds.low
     fixed = bounds.low.copy()

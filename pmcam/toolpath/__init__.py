@@ -36,12 +36,12 @@ from .. import store
 from ..errors import RefusedError, ToolpathError
 from ..machine import LENGTH_UNITS_M, Machine
 from .apt_reader import read_apt
-from .csv_reader import read_csv, write_csv_rows
+from .csv_reader import read_csv, write_csv
 from .gcode_reader import DIALECTS, read_gcode
 from .model import Toolpath, unit_scale
 from .rows import Rows
 
-__all__ = ["FORMATS", "Toolpath", "beyond_reach", "detect_format", "read_toolpath", "unit_scale", "write_csv_rows"]
+__all__ = ["FORMATS", "Toolpath", "beyond_reach", "detect_format", "read_toolpath", "unit_scale", "write_csv"]
 
 #: Toolpath formats (``--format``): "auto" chooses by content.
 FORMATS = ("auto", "csv", "apt", *DIALECTS)

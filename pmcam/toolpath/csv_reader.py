@@ -186,33 +186,27 @@ def read_csv(handle, source: str, scale: float, rows: Rows):
                     converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"])
 
 
-def write_csv_rows(path, toolpath: Toolpath, rows) -> None:
-    """The given rows (0-based, in order) of a toolpath as a CSV file pmcam reads back (in the
-    unit the toolpath is held in, the machine's): x, y, z, the tool axis or the ZYZ angles
-    (deg), the torsion where pinned, the feed where given, and ``motion`` (a rapid to the
-    first row of each run of consecutive rows, as :func:`pmcam.setup.rows_of` makes them)."""
+def write_csv(path, toolpath: Toolpath) -> None:
+    """A toolpath as a CSV file pmcam reads back (in the unit the toolpath is held in, the
+    machine's): x, y, z, the tool axis or the ZYZ angles (deg), the torsion where pinned on
+    every row, the feed where given on every row, and ``motion``."""
     from ..io import atomic_output
-    rows = np.asarray(rows, dtype=int)
     columns = ["x", "y", "z"]
-    data = [np.asarray(toolpath.positions)[rows]]
+    data = [np.asarray(toolpath.positions)]
     if toolpath.five_axis:
         columns += ["i", "j", "k"]
-        data.append(np.asarray(toolpath.axes)[rows])
-        if toolpath.torsion is not None and np.isfinite(np.asarray(toolpath.torsion)[rows]).all():
+        data.append(np.asarray(toolpath.axes))
+        if toolpath.torsion is not None and np.isfinite(np.asarray(toolpath.torsion)).all():
             columns.append("torsion")
-            data.append(np.degrees(np.asarray(toolpath.torsion)[rows])[:, None])
+            data.append(np.degrees(np.asarray(toolpath.torsion))[:, None])
     else:
         columns += ["phi", "theta", "psi"]
-        data.append(np.degrees(np.asarray(toolpath.euler)[rows]))
-    feed = np.asarray(toolpath.feed)[rows]
+        data.append(np.degrees(np.asarray(toolpath.euler)))
+    feed = np.asarray(toolpath.feed)
     if np.isfinite(feed).all():                     # (a feed applies from its row on: all or none)
         columns.append("feed")
         data.append(feed[:, None])
-    rapid = np.asarray(toolpath.rapid)[rows].copy()
-    if len(rows):
-        rapid[1:] |= np.diff(rows) != 1
-    table = np.hstack(data) if data else np.zeros((0, len(columns)))
     with atomic_output(path) as handle:
         handle.write(",".join(columns + ["motion"]) + "\n")
-        for values, r in zip(table, rapid):
+        for values, r in zip(np.hstack(data), np.asarray(toolpath.rapid)):
             handle.write(",".join([f"{v:.12g}" for v in values] + ["rapid" if r else "cut"]) + "\n")

@@ -3,7 +3,7 @@ units in :mod:`pmcam.toolpath`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -36,6 +36,18 @@ class Toolpath:
         starts = np.flatnonzero(self.rapid)
         bounds = sorted(set([0, *starts.tolist(), len(self)]))
         return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    def take(self, rows) -> "Toolpath":
+        """The toolpath of the given rows (0-based, in order), with a rapid (positioning) move
+        to the first row of each run of consecutive rows after the first."""
+        rows = np.asarray(rows, dtype=int)
+
+        def pick(a):
+            return None if a is None else np.asarray(a)[rows]
+        rapid = pick(self.rapid).astype(bool)
+        rapid[1:] |= np.diff(rows) != 1
+        return replace(self, positions=pick(self.positions), axes=pick(self.axes), euler=pick(self.euler),
+                       torsion=pick(self.torsion), feed=pick(self.feed), rapid=rapid, lines=pick(self.lines))
 
     @classmethod
     def of_tool_frames(cls, source: str, positions: np.ndarray, euler: np.ndarray) -> "Toolpath":

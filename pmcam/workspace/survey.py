@@ -146,16 +146,16 @@ def survey(machine: Machine, settings: SurveySettings = SurveySettings(), progre
                   time.perf_counter() - started, grown=settings.box is None)
 
 
-def sections(survey: Survey, kind: int, heights) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
-    """Sections of a kind's adaptive region at given heights: (z, x (nx,), y (ny,), region
-    (ny, nx) bool) at the lattice plane nearest each height."""
+def sections(survey: Survey, kind: int, heights, name: str = "adaptive") -> list[tuple]:
+    """Sections of a kind's region (flag ``name``) at given heights: (z, x (nx,), y (ny,),
+    region (ny, nx) bool) at the lattice plane nearest each height."""
     lat = survey.lattice
-    f = survey.flag(kind, "adaptive")
+    f = survey.flag(kind, name)
+    x = lat.origin[0] + lat.h * np.arange(lat.shape[0])
+    y = lat.origin[1] + lat.h * np.arange(lat.shape[1])
     out = []
     for z in heights:
         k = int(np.clip(round((z - lat.origin[2]) / lat.h), 0, lat.shape[2] - 1))
-        x = lat.origin[0] + lat.h * np.arange(lat.shape[0])
-        y = lat.origin[1] + lat.h * np.arange(lat.shape[1])
         out.append((float(lat.origin[2] + k * lat.h), x, y, lat.flags[:, :, k, f].T))
     return out
 
