@@ -6,6 +6,7 @@ line. Positions are scaled to the machine unit; angles (degrees in the file) bec
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -14,12 +15,16 @@ import numpy as np
 from .. import store
 from ..errors import ToolpathError
 from .model import Toolpath
-from .rows import Rows, converted, stacked, unit_rows, usable, usable_feed
+from .rows import MAX_MAGNITUDE, MIN_FEED, Rows, converted, stacked, unit_rows, usable, usable_feed
 
 _ORIENT_AXIS = ("i", "j", "k")
 _ORIENT_EULER = ("phi", "theta", "psi")
 _KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsion"}
 _MOTION = {"cut": False, "g1": False, "g01": False, "rapid": True, "g0": True, "g00": True}
+#: Lines parsed at once, and the characters such a block may hold (anything else, a NUL
+#: or a tab among them, is read line by line, as are the words "nan" and "inf").
+BLOCK_LINES = 1024
+_BLOCK_CHARACTERS = frozenset("0123456789.+-eE, " + "".join(_MOTION) + "".join(_MOTION).upper())
 
 
 @dataclass(frozen=True)
@@ -156,6 +161,54 @@ class _RowParser:
             columns["rapid"].append(False)
         columns["lines"].append(lineno)
 
+    def block(self, lines: list) -> None:
+        """Append the (line number, text) ``lines`` at once where every value is usable,
+        else one at a time (which names the first line and column at fault, and carries
+        an empty feed or torsion cell forward)."""
+        values = self._parsed(lines)
+        if values is None:
+            for lineno, text in lines:
+                self.row(lineno, text)
+            return
+        columns = self.columns
+        for name, column in values.items():
+            columns[name].extend(column.tolist())
+        columns["lines"].extend(lineno for lineno, _ in lines)
+        if "feed" in values:
+            self.feed_now = float(values["feed"][-1])
+
+    def _parsed(self, lines: list):
+        """{column: (k,) values} of ``lines``, with "rapid", or None where any line has the
+        wrong field count or any value is not usable (module docstring)."""
+        h = self.header
+        if any(text.count(",") != h.width - 1 for _, text in lines):
+            return None
+        joined = ",".join(text for _, text in lines)
+        if not _BLOCK_CHARACTERS.issuperset(joined):
+            return None
+        cells = joined.split(",")
+        try:                               # (float, as line by line: the same numbers)
+            values = {name: np.array(list(map(float, cells[h.index[name]::h.width]))) for name in h.numeric}
+        except ValueError:                 # a word or an empty cell
+            return None
+        numbers = np.column_stack(list(values.values()))
+        if not (np.isfinite(numbers).all() and (np.abs(numbers) <= MAX_MAGNITUDE).all()):
+            return None
+        if "feed" in values and not (values["feed"] >= MIN_FEED).all():
+            return None
+        if h.orient is _ORIENT_AXIS and not (sum(values[n] ** 2 for n in _ORIENT_AXIS) >= 1e-24).all():
+            return None
+        motion = h.index.get("motion")
+        if motion is None:
+            values["rapid"] = np.zeros(len(lines), dtype=bool)
+        else:
+            words = np.char.lower(np.char.strip(np.array(cells[motion::h.width])))
+            known = np.isin(words, list(_MOTION))
+            if not known.all():
+                return None
+            values["rapid"] = np.isin(words, [w for w, rapid in _MOTION.items() if rapid])
+        return values
+
 
 def read_csv(handle, source: str, scale: float, rows: Rows):
     """Read a CSV toolpath from an open text handle; lengths times ``scale`` (file unit to
@@ -167,9 +220,12 @@ def read_csv(handle, source: str, scale: float, rows: Rows):
     header = _parse_header(source, *first)
     parser = _RowParser(source, header, rows.columns([*header.numeric, "rapid", "lines"],
                                                      {"rapid": "b", "lines": "q"}))
-    for lineno, text in lines:
-        parser.row(lineno, text)
-        rows.row_done()
+    while True:                  # blocks that end where the rows' chunks end
+        block = list(itertools.islice(lines, min(BLOCK_LINES, rows.until_flush())))
+        if not block:
+            break
+        parser.block(block)
+        rows.rows_done(len(block))
     if not rows.count:
         raise ToolpathError(source, header.line, None, "empty toolpath: a header but no data rows")
     columns = rows.finish()

@@ -59,9 +59,17 @@ class Rows:
         return self.values           # (the same dict as its arrays move to the store)
 
     def row_done(self):
-        self.count += 1
+        self.rows_done(1)
+
+    def rows_done(self, k: int):
+        """k more rows parsed (never past the end of the chunk: :meth:`until_flush`)."""
+        self.count += k
         if self.count % store.LIMITS.chunk_rows == 0:
             self._flush()
+
+    def until_flush(self) -> int:
+        """Rows until the current chunk is full."""
+        return store.LIMITS.chunk_rows - self.count % store.LIMITS.chunk_rows
 
     def _flush(self):
         for n, code in self.codes.items():

@@ -156,3 +156,35 @@ def test_a_file_read_to_disk_costs_the_same_memory_at_any_length(tmp_path, seed)
     with store.limits(memory_rows=1000):
         short, long = (_traced_read(tmp_path, seed, n) for n in (25_000, 100_000))
     assert long < 2 * 2 ** 20 and long < 1.2 * short
+
+
+def test_csv_blocks_read_as_rows_do(tmp_path, monkeypatch):
+    """The CSV reader parses whole blocks of lines at once where every value is usable;
+    the toolpath equals the one read line by line, with comments, a motion column, mixed
+    spacing and blocks that straddle the store's chunks, and a bad value in the middle of
+    a block is still named by line and column."""
+    from pmcam import store
+    from pmcam.rest import load_machine
+    import pmcam.toolpath.csv_reader as csv_reader
+    machine = load_machine("seed")
+    lines = ["# a comment", "X, y ,Z,i,j,k,feed,motion"]
+    for n in range(50):
+        lines.append(f"{0.1 + n * 1e-3:.6f}, {n * 1e-4:.7g},2.0,0.1,{n * 0.01:.3f},1,{30 + n % 3},{'G0' if n % 7 == 0 else ' cut'}")
+        if n % 9 == 0:
+            lines.append("# between rows")
+    path = tmp_path / "blocks.csv"
+    path.write_text("\n".join(lines) + "\n")
+    with store.limits(chunk_rows=7):
+        fast = read_toolpath(path, machine)
+        monkeypatch.setattr(csv_reader._RowParser, "_parsed", lambda self, block: None)
+        slow = read_toolpath(path, machine)
+    for name in ("positions", "axes", "feed", "rapid", "lines"):
+        np.testing.assert_array_equal(np.asarray(getattr(fast, name)), np.asarray(getattr(slow, name)))
+    assert np.asarray(fast.rapid).sum() == 8 and int(np.asarray(fast.lines)[-1]) == len(lines)
+    monkeypatch.undo()
+    lines[30] = lines[30].replace(",2.0,", ",2.0x,")
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ToolpathError) as err:
+        read_toolpath(path, machine)
+    assert str(err.value).startswith(f"{path}:31:")
+    assert "'2.0x' is not a number (column z)" in str(err.value)
