@@ -12,7 +12,8 @@ The way through the package:
 - :mod:`~pmcam.timing.blend`: its corners rounded within the tolerances, or stops;
 - :mod:`~pmcam.timing.stretch`: a path timed from rest to rest between its stops;
 - :mod:`~pmcam.timing.topp`: TOPP-RA's velocity- and acceleration-limited optimum;
-- :mod:`~pmcam.timing.jerk`: the jerk-limited profile below it (a linear program);
+- :mod:`~pmcam.timing.filtered`: the jerk-limited profile as the optimum's moving average in time;
+- :mod:`~pmcam.timing.jerk`: the jerk-limited profile below it as a linear program, where the average does not serve;
 - :mod:`~pmcam.timing.sampling`: the profile sampled at the output rate, limits checked;
 - :mod:`~pmcam.timing.positioning`: moves from rest, between segments and back;
 - :mod:`~pmcam.timing.reconfigure`: a stop within a cut to change branch (back off, move, come back);

@@ -4,12 +4,17 @@ tighten the jerk program where a sample exceeds a limit.
 At the corners of the path (its actuator chords turn by more than CORNER_DEG) the
 machine stops, and each stretch between them has its own actuator spline: one spline
 through a corner would ring, its third derivative large for several knots on either
-side. Each stretch: TOPP-RA's optimum (:mod:`pmcam.timing.topp`), the jerk program below
-it (:mod:`pmcam.timing.jerk`), samples of the exact profile
-(:mod:`pmcam.timing.sampling`) checked against every limit by finite differences; a
-limit that a sample exceeds is tightened around it and the program solved again; the
-last resort slows the whole stretch uniformly (velocity by c, acceleration by c^2, jerk
-by c^3). Units: seconds, the machine length unit, feeds per second; k gridpoints.
+side. Each stretch: TOPP-RA's optimum (:mod:`pmcam.timing.topp`), then a jerk-limited
+profile below it, its samples checked against every limit by finite differences. The
+fast way is the optimum filtered by a moving average in time
+(:mod:`pmcam.timing.filtered`), taken where it holds every limit and the feed and costs
+no more than a stop-and-start over the optimum: a raster's passes between stops, for
+example, with no program solved. Elsewhere (the speed changes along the stretch) the
+jerk program (:mod:`pmcam.timing.jerk`) is solved and its exact profile sampled
+(:mod:`pmcam.timing.sampling`); a limit that a sample exceeds is tightened around it and
+the program solved again; the last resort slows the whole stretch uniformly (velocity
+by c, acceleration by c^2, jerk by c^3). Units: seconds, the machine length unit, feeds
+per second; k gridpoints.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import numpy as np
 from .. import store
 from ..errors import RefusedError
 from ..machine import Machine
+from .filtered import Profile, filtered_samples, smallest_window
 from .jerk import jerk_limited_pieces
 from .results import Samples, Timed, TimingSettings
 from .sampling import DEGENERATE, Degenerate, actuator_samples, sample_pieces
@@ -35,6 +41,10 @@ TIGHTEN_ROUNDS, SLOW_ROUNDS = 6, 20
 TIGHTEN_SHARE, SLOW_EXTRA = 0.97, 1.01
 #: A sample counts as at the feed when the TCP runs at this share of it or faster.
 AT_FEED = 0.99
+#: The filtered optimum (the fast way) is taken where it costs at most FILTER_ACCEPT times
+#: the largest a_i / j_i (the window of a jump from rest to an acceleration limit) over the optimum, holds every limit within FILTER_ROUNDS windows, and runs
+#: within FEED_SLACK of the feed.
+FILTER_ACCEPT, FILTER_ROUNDS, FEED_SLACK = 1.0, 3, 1.001
 
 
 def corners(q) -> np.ndarray:
@@ -227,6 +237,54 @@ class _Stretch:
                 np.minimum.at(limit, kk, limit[kk] * (f ** 2 if col == 0 else f[:, None]))
         return True
 
+    def filtered(self):
+        """The optimum filtered in time to the jerk limits (:mod:`pmcam.timing.filtered`):
+        samples as :meth:`sampled` gives them, or None where they still break a limit
+        after FILTER_ROUNDS longer windows, or where the filter costs more than
+        FILTER_ACCEPT times the largest a_i / j_i over the optimum (where the speed
+        changes along the stretch, the linear program does better)."""
+        act, margin = self.machine.actuators, self.settings.margin
+        amax, jmax = act.acceleration_max * margin, act.jerk_max * margin
+        # A speed change dv filtered by a window T = a / j from acceleration a takes
+        # dv / a + a / j, least at a = sqrt(dv j): the jerk-limited optimum of the change.
+        peak = np.abs(self.path(self.s0, 1)[:, :7] * self.sd[:, None]).max(axis=0)
+        softer = np.maximum(np.minimum(amax, np.sqrt(peak * jmax)), 1e-3 * amax)
+        sd = self.sd
+        if np.any(softer < 0.99 * amax):
+            _, sd = toppra(self.path, self.s0, self.feed, act.velocity_max * margin, softer)
+            if sd is None:
+                return None
+        profile, base = Profile(self.s0, sd), Profile(self.s0, self.sd).duration
+        if profile.duration > self.longest:
+            return None
+
+        def accelerations(t):
+            _, s, sd, sdd = profile.at(t)
+            return self.path(s, 1)[:, :7] * sdd[:, None] + self.path(s, 2)[:, :7] * sd[:, None] ** 2
+        natural = float(np.max(amax / jmax))            # the window of a jump from rest to a limit
+        window = smallest_window(profile, accelerations, jmax, 2 * natural)
+        for _ in range(FILTER_ROUNDS if window is not None else 0):
+            if profile.duration + window > base + FILTER_ACCEPT * natural:
+                return None
+            t, s, sd, sdd = filtered_samples(profile, window, self.settings.rate)
+            actuators = actuator_samples(self.machine, self.path, s, sd, sdd, self.settings.rate)
+            worst, fed = actuators[3].max(axis=0), self.within_feed(s, sd)
+            if worst.max() <= 1.0 and fed:
+                return (t, s, sd, sdd), actuators
+            if worst[:2].max() > 1.0 or not fed:
+                return None
+            window *= float(worst[2]) * SLOW_EXTRA           # only the jerk: a longer window
+        return None
+
+    def within_feed(self, s_t, sd_t) -> bool:
+        """Whether the TCP keeps within FEED_SLACK of the commanded feed at every sample."""
+        for a, b in store.chunks(0, len(s_t)):
+            k = np.clip(np.searchsorted(self.s0, s_t[a:b], side="left"), 1, len(self.s0) - 1)
+            speed = self.path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
+            if np.any(speed > FEED_SLACK * self.feed[k]):
+                return False
+        return True
+
     def feed_share(self, s_t, sd_t):
         """The samples' rows (N,), the share of samples at the commanded feed and the rows
         (0-based) of those below it."""
@@ -245,22 +303,30 @@ class _Stretch:
         return row, share, np.unique(np.concatenate(slow or [np.zeros(0, int)]))
 
 
-def time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
-    """Time one stretch of path without corners, from rest to rest (the arguments of
-    :func:`time_path`; module docstring)."""
-    st = _Stretch(machine, s - s[0], q, sigma, feed, rows, settings)
+def _programmed(st: _Stretch):
+    """The jerk program's samples, its limits tightened where a sample exceeds one, and
+    at last the whole stretch slowed uniformly."""
     for _ in range(TIGHTEN_ROUNDS):
         pieces = st.pieces()
-        (t, s_t, sd_t, sdd_t), (position, velocity, acceleration, ratios) = st.sampled(pieces)
-        if not st.tighten(s_t, ratios):
+        profile, actuators = st.sampled(pieces)
+        if not st.tighten(profile[1], actuators[3]):
+            return profile, actuators
+    c = 1.0
+    for _ in range(SLOW_ROUNDS):
+        ratios = actuators[3]
+        c *= max(ratios[:, 0].max(), math.sqrt(ratios[:, 1].max()), ratios[:, 2].max() ** (1 / 3)) * SLOW_EXTRA
+        profile, actuators = st.sampled(pieces, c)
+        if actuators[3].max() <= 1.0:
             break
-    else:
-        c = 1.0
-        for _ in range(SLOW_ROUNDS):
-            c *= max(ratios[:, 0].max(), math.sqrt(ratios[:, 1].max()), ratios[:, 2].max() ** (1 / 3)) * SLOW_EXTRA
-            (t, s_t, sd_t, sdd_t), (position, velocity, acceleration, ratios) = st.sampled(pieces, c)
-            if ratios.max() <= 1.0:
-                break
+    return profile, actuators
+
+
+def time_stretch(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
+    """Time one stretch of path without corners, from rest to rest (the arguments of
+    :func:`time_path`; module docstring): the filtered optimum where it serves, else the
+    jerk program."""
+    st = _Stretch(machine, s - s[0], q, sigma, feed, rows, settings)
+    (t, s_t, sd_t, _), (position, velocity, acceleration, _) = st.filtered() or _programmed(st)
     row, share, slow_rows = st.feed_share(s_t, sd_t)
     samples = Samples(t, position, velocity, acceleration, row)
     return Timed(samples, st.optimum, float(t[-1]), st.s0, st.sd, np.asarray(rows, dtype=float), st.binding,
