@@ -239,7 +239,9 @@ def alpha_free_values(machine: Machine, poses, platform=None) -> np.ndarray:
         np.repeat(fixed, 2, axis=1),                                       # strokes L1..L5
         base_angle, base6, plat_angle,                                     # passive (limb6 platform is alpha-dependent)
         np.abs(np.prod(d[:, :5], axis=1)), np.min(np.abs(d), axis=1),      # det_jtheta5, sigma_min_jtheta
-        np.degrees(poses[:, 4]), np.degrees(np.abs(torsion(poses[:, 3], poses[:, 5]))),
+        # tilt and torsion in degrees to 1e-10, as the limits are: a torsion set at its
+        # limit comes back from the platform pose's ZYZ angles 1e-14 deg beyond it
+        np.round(np.degrees(poses[:, 4]), 10), np.round(np.degrees(np.abs(torsion(poses[:, 3], poses[:, 5]))), 10),
     ])
     needs_real = [j for j, k in enumerate(ALPHA_FREE)
                   if not CONSTRAINTS[k].name.startswith("real_")

@@ -98,3 +98,20 @@ def test_relaxing_a_threshold_never_shrinks_the_feasible_set(seed, key, looser):
 
 def test_every_constraint_has_a_unique_name():
     assert len({c.name for c in CONSTRAINTS}) == len(CONSTRAINTS) == 38
+
+
+def test_a_pose_at_the_torsion_and_tilt_limits_holds_them(seed):
+    """A torsion or tilt set exactly at its limit holds it, however the ZYZ angles that
+    carry it round off (phi + psi came out 1e-14 deg beyond the limit on some rows, and
+    states at the limit failed)."""
+    from pmcam.constraints import alpha_free_values, normalised_free, ALPHA_FREE
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(-math.pi, math.pi, 2000)
+    for sign in (1.0, -1.0):
+        poses = np.column_stack([np.zeros(2000), np.zeros(2000), np.full(2000, 1.95), phi,
+                                 np.full(2000, seed.tilt_max), sign * seed.torsion_max - phi])
+        norm = normalised_free(seed, alpha_free_values(seed, poses))
+        for name in ("tilt", "torsion"):
+            column = list(ALPHA_FREE).index(CONSTRAINT_INDEX[name])
+            assert np.all(norm[:, column] >= 0.0)
+            assert np.all(norm[:, column] < 1e-9)

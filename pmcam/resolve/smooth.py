@@ -37,7 +37,9 @@ def knot_curves(s_knots: np.ndarray, alpha: np.ndarray, tau: np.ndarray, s):
         return np.interp(s, s_knots, alpha), np.interp(s, s_knots, tau)
     from scipy.interpolate import BSpline
     both = BSpline(clamped_knot_vector(s_knots), np.column_stack([alpha, tau]), 3)(s)
-    return both[:, 0], both[:, 1]
+    # A B-spline lies in the convex hull of its control points; the clip removes the
+    # round-off of its basis (a torsion at its limit came out 1e-14 deg beyond it).
+    return np.clip(both[:, 0], alpha.min(), alpha.max()), np.clip(both[:, 1], tau.min(), tau.max())
 
 
 def _third_derivative_map(t, k):
@@ -58,20 +60,19 @@ class _Checker:
     """Which knots a smoothed choice spoils: they leave the workspace or the dexterity
     floor, or border an interval midpoint that leaves the workspace."""
 
-    def __init__(self, space: StateSpace, lo, hi, s_k, knots: KnotFrames, t, floor):
-        self.space, self.knots, self.t, self.floor = space, knots, t, floor
+    def __init__(self, space: StateSpace, lo, hi, s_k, knots: KnotFrames, floor):
+        self.space, self.knots, self.s_k, self.floor = space, knots, s_k, floor
         self.mid_s = (s_k[:-1] + s_k[1:]) / 2
         self.mid_pos, self.mid_rot = space.path.interpolate(self.mid_s, lo, hi)
 
     def failing(self, a, tt) -> np.ndarray:
-        from scipy.interpolate import BSpline
         space = self.space
         poses = space.path.platform_poses(self.knots.positions, self.knots.rotations, tt)
         dex, worst = space.evaluate(poses, a[:, None])
         bad = (worst[:, 0] < 0) | (dex[:, 0] < self.floor)
-        curve = BSpline(self.t, np.column_stack([a, tt]), 3)(self.mid_s)
-        mid_poses = space.path.platform_poses(self.mid_pos, self.mid_rot, curve[:, 1])
-        mid_bad = space.evaluate(mid_poses, curve[:, :1])[1][:, 0] < 0
+        mid_a, mid_t = knot_curves(self.s_k, a, tt, self.mid_s)
+        mid_poses = space.path.platform_poses(self.mid_pos, self.mid_rot, mid_t)
+        mid_bad = space.evaluate(mid_poses, mid_a[:, None])[1][:, 0] < 0
         bad[:-1] |= mid_bad
         bad[1:] |= mid_bad
         return bad
@@ -112,12 +113,14 @@ def smooth_knots(space: StateSpace, lo: int, hi: int, s_k, knots: KnotFrames, al
     held = np.zeros(k, dtype=bool)             # kept exactly: the ends (a free smoother
     held[[0, -1]] = True                       # would swing them about) and pinned torsions
     held_tau = held | (np.zeros(k, dtype=bool) if knots.pinned is None else ~np.isnan(knots.pinned))
-    checker = _Checker(space, lo, hi, s_k, knots, t, floor)
+    checker = _Checker(space, lo, hi, s_k, knots, floor)
     before = checker.failing(alpha, tau)
     weight = np.ones(k)
     for _ in range(SMOOTHING_ROUNDS):
         a_new = _smoothed(penalty, alpha, held, weight)
-        t_new = _smoothed(penalty, tau, held_tau, weight) if five else tau
+        # (within the choice's own torsions: a torsion the DP put at its limit stays there,
+        # and the curve, in its control points' hull, never crosses it by round-off)
+        t_new = np.clip(_smoothed(penalty, tau, held_tau, weight), tau.min(), tau.max()) if five else tau
         bad = checker.failing(a_new, t_new) & ~before
         if not bad.any():
             return a_new, t_new

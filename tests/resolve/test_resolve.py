@@ -87,11 +87,22 @@ def test_samples_plan_feasibly_at_every_sample(resolutions, name):
 
 @pytest.mark.parametrize("name", PLANNED)
 def test_optimum_beats_both_baselines(resolutions, name):
+    """The planner first keeps ``dexterity_floor`` of the best minimum dexterity a path
+    can have (at most greedy's minimum), then maximises the objective: a feasible
+    baseline that keeps that floor has no better objective, and one below it has a lower
+    minimum dexterity than the choice (the crossing's best fixed alpha: 0.115 against
+    0.131, the floor 0.9 x 0.139)."""
     c = resolutions[name].comparison
     assert c["chosen"]["objective"] is not None
+    floor = ResolutionSettings().dexterity_floor * c["greedy"]["min_dexterity"]
     for baseline in ("greedy", "fixed_alpha"):
-        other = c[baseline]["objective"]
-        assert other is None or c["chosen"]["objective"] >= other - 1e-9
+        other = c[baseline]
+        if other["objective"] is None:
+            continue
+        if other["min_dexterity"] < floor:
+            assert c["chosen"]["min_dexterity"] > other["min_dexterity"]
+        else:
+            assert c["chosen"]["objective"] >= other["objective"] - 1e-9
 
 
 # The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
@@ -102,9 +113,10 @@ MIN_SHARE = {"helix_5axis.csv": 0.83, "rapids_5axis.csv": 0.75}
 # The per-pose greedy baseline stays in the rest's working mode as every plan does (it
 # used to pick states of the other mode too, and counted the slider travel of jumps
 # between the modes, which no motion makes: a third of that travel was the bound then).
-# Measured against the greedy of the mode, L6 + L7 travel: helix 0.52, APT helix 0.53,
-# rapids 0.56, raster 0.66, circle 0.32, crossing 0.06.
-TRAVEL_SHARE = {"raster_5axis.csv": 0.70, "circle_6axis.csv": 1 / 3, "crossing_5axis.csv": 0.1}
+# Measured against the greedy of the mode, L6 + L7 travel: helix 0.50, APT helix 0.53,
+# rapids 0.56, raster 0.66, circle 0.32, crossing 0.12 (0.06 while states at the torsion
+# limit failed by round-off; its least dexterity rose from 0.125 to 0.131 with them).
+TRAVEL_SHARE = {"raster_5axis.csv": 0.70, "circle_6axis.csv": 1 / 3, "crossing_5axis.csv": 0.15}
 
 
 @pytest.mark.parametrize("name", PLANNED)
