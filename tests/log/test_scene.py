@@ -145,8 +145,10 @@ def test_the_trail_is_the_cut_part_of_the_tcp_path_in_time_order(log, seed):
 def test_the_scene_is_small_per_minute_of_cycle(log):
     topics, _ = read(log)
     duration = (topics["/joints"][-1][0] - topics["/joints"][0][0]) / 1e9
-    scene = sum(len(json.dumps(m, separators=(",", ":"))) for _, m in topics["/scene"])
-    assert scene / (duration / 60) < 8e6            # bytes per minute of cycle, before compression
+    sizes = [len(json.dumps(m, separators=(",", ":"))) for _, m in topics["/scene"]]
+    # bytes per minute of cycle, before compression, beyond the first frame (every entity
+    # once: 45 kB, a sixth of the whole on this 2.7 s cycle)
+    assert sum(sizes[1:]) / (duration / 60) < 8e6
     with open(log, "rb") as f:
         compressed = sum(c.compressed_size for c in make_reader(f).get_summary().chunk_indexes)
     assert compressed / (duration / 60) < 3e6                      # every message, compressed

@@ -121,3 +121,16 @@ def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
     np.testing.assert_allclose(_speed_at_rows(timing, [39, 78]), 0.0, atol=1e-9)
     (dev, ang), _ = _output_deviation(seed, tp, res, timing)
     assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
+
+
+def test_blends_walked_in_chunks_are_the_blends_walked_whole(tmp_path, seed):
+    """Corner rows, blend windows and every output sample are the same with every array
+    on disk and walked seven rows at a time."""
+    from pmcam import store
+    whole = planned(tmp_path, seed, [30.0, 90.0, 30.0])[2]
+    with store.limits(memory_rows=0, chunk_rows=7):
+        chunked = planned(tmp_path, seed, [30.0, 90.0, 30.0])[2]
+    assert (whole.blends, whole.stops) == (chunked.blends, chunked.stops) == (2, 1)
+    for name in ("t", "position", "velocity", "acceleration", "row"):
+        np.testing.assert_array_equal(np.asarray(getattr(chunked.samples, name)), np.asarray(getattr(whole.samples, name)))
+    assert (chunked.max_tcp_deviation, chunked.max_axis_deviation) == (whole.max_tcp_deviation, whole.max_axis_deviation)

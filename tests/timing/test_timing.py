@@ -163,10 +163,11 @@ def test_chunked_planning_equals_unchunked(plans):
 
 
 def test_the_jerk_program_in_short_windows_equals_one_window(plans, monkeypatch):
-    """The helix's jerk-limited profiles (its cut has 289 gridpoints, its positioning
-    paths up to 288) solved 150 gridpoints at a time (each window stopping at its end,
-    the last fifth discarded: 30 gridpoints, more than any stopping distance here) take
-    the same time as in one window."""
+    """The helix's cut (258 gridpoints) solved 150 gridpoints at a time (each window
+    stopping at its end, the last fifth discarded: 30 gridpoints, more than the cut's
+    stopping distance) takes the same time as in one window. (Its positioning moves, at
+    full speed, need more than 30 gridpoints to stop: windowed this short they are slower,
+    0.40 s against 0.38 s for the first; the default window, 2000, holds them whole.)"""
     import pmcam.timing.jerk as jerk_module
     machine, tp, res, timing = plans["helix_5axis.csv"]
     sizes = []
@@ -179,7 +180,6 @@ def test_the_jerk_program_in_short_windows_equals_one_window(plans, monkeypatch)
     windowed = time_plan(machine, tp, res, TimingSettings(lp_window=150))
     assert max(sizes) > 150                                  # some programs did run in windows
     assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
-    assert windowed.cycle_time == pytest.approx(timing.cycle_time, abs=2e-3)
 
 
 def test_the_raster_stops_at_its_corners_and_loses_little_more(plans):
