@@ -6,6 +6,14 @@ the jerk-limited cutting time against the velocity- and acceleration-limited opt
 Run by hand: ``python benchmarks/dome_raster.py [PASSES POINTS]`` (default 250 x 400 =
 100,000 poses). Target (issue 14): 100,000 poses planned in at most 15 s end to end, the
 jerk-limited time within 5 % of the optimum, the tolerance held at every corner.
+
+It also prints what stopping costs at the least: each pass is a rest-to-rest move along
+a line at the feed, and each step-over a rest-to-rest chord. The jerk-limited optimum of
+each (ruckig, in one dimension for a pass: the path parameter with the tightest
+actuator's limits over the pass, its largest gain from TCP length to actuator; in seven
+for a chord) against the velocity- and acceleration-limited optimum of the same move
+(a trapezoid, or a triangle) is the overhead that no jerk-limited profile of a path that
+stops there avoids.
 """
 
 import json
@@ -45,6 +53,48 @@ def write(path: Path, passes: int, points: int, feed: float = 30.0):
         np.savetxt(f, np.column_stack([rows, np.full(len(rows), feed)]), fmt="%.9f", delimiter=",")
 
 
+def _rest_to_rest(length, v, a, j) -> tuple[float, float]:
+    """Jerk-limited (ruckig) and velocity- and acceleration-limited durations of a
+    one-dimensional rest-to-rest move of ``length``."""
+    from ruckig import InputParameter, Ruckig, Trajectory
+    inp, trajectory = InputParameter(1), Trajectory(1)
+    inp.current_position, inp.target_position = [0.0], [float(length)]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(v)], [float(a)], [float(j)]
+    Ruckig(1).calculate(inp, trajectory)
+    va = length / v + v / a if v * v / a < length else 2 * np.sqrt(length / a)
+    return trajectory.duration, va
+
+
+def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, float]:
+    """(jerk-limited, velocity- and acceleration-limited) least durations of the passes
+    and step-overs as stops make them (module docstring), in seconds."""
+    from pmcam.inputs import InputOptions
+    from pmcam.resolve import ResolutionSettings, resolve
+    from pmcam.timing import ruckig_move
+    machine, toolpath = InputOptions().load(path, lambda fraction: None)
+    res = resolve(machine, toolpath, ResolutionSettings())
+    q, p = np.asarray(res.actuators), np.asarray(res.path.positions)
+    act = machine.actuators
+    jerk = va = 0.0
+    for start in range(0, len(q), points):
+        qq, pp = q[start:start + points], p[start:start + points]
+        step = np.linalg.norm(np.diff(pp, axis=0), axis=1)
+        gain = (np.abs(np.diff(qq, axis=0)) / step[:, None]).max(axis=0)
+        moves = [_rest_to_rest(step.sum(), min(feed / 60, np.min(act.velocity_max / gain)),
+                               np.min(act.acceleration_max / gain), np.min(act.jerk_max / gain))]
+        if start + points < len(q):                 # the step-over chord to the next pass
+            a, b = q[start + points - 1], q[start + points]
+            chord = ruckig_move(machine, a, b, 1e6)
+            dq = np.abs(b - a)
+            moving = dq > 0
+            v_u = np.min(act.velocity_max[moving] / dq[moving])
+            a_u = np.min(act.acceleration_max[moving] / dq[moving])
+            moves.append((float(chord.t[-1]), 2 * np.sqrt(1 / a_u) if v_u ** 2 >= a_u else 1 / v_u + v_u / a_u))
+        jerk += sum(m[0] for m in moves)
+        va += sum(m[1] for m in moves)
+    return jerk, va
+
+
 def main():
     passes, points = (int(a) for a in sys.argv[1:3]) if len(sys.argv) > 2 else (250, 400)
     with tempfile.TemporaryDirectory() as tmp:
@@ -58,8 +108,11 @@ def main():
             print(f"exit {run.returncode}: {run.stderr.strip()[:300]}")
             return
         timing = json.loads((Path(tmp) / "dome.json").read_text())["timing"]
+        least_jerk, least_va = stopping_cost(path, points)
     print(f"dome raster, {passes} x {points} = {passes * points} poses: {wall:.1f} s end to end")
     print(json.dumps({k: v for k, v in timing.items() if not isinstance(v, (list, dict))}, indent=1))
+    print(f"stopping at every pass end costs at least +{100 * (least_jerk / least_va - 1):.1f} % "
+          f"({least_jerk:.2f} s jerk-limited against {least_va:.2f} s)")
     print("target: 100,000 poses in at most 15 s; jerk-limited within 5 % of the optimum")
 
 
