@@ -3,6 +3,7 @@ library's settings dataclasses (one source of truth); the builders turn a comman
 keyword arguments into those settings."""
 
 import dataclasses
+import math
 
 import click
 
@@ -14,24 +15,40 @@ def default(cls, name: str):
     return next(f.default for f in dataclasses.fields(cls) if f.name == name)
 
 
-def _parse_offset(ctx, param, value):
-    if value is None:
-        return None
-    parts = value.split(",")
-    try:
-        numbers = [float(p) for p in parts]
-    except ValueError:
-        raise click.BadParameter(f"expected X,Y,Z numbers, got {value!r}") from None
-    if len(numbers) != 3 or not all(abs(v) < float("inf") for v in numbers):
-        raise click.BadParameter(f"expected three finite numbers X,Y,Z, got {value!r}")
-    return numbers
+_COUNT_WORDS = {2: "two", 3: "three"}
+
+
+def numbers(names: str, check=None, problem: str = ""):
+    """A click callback for comma-separated finite numbers, one per name of ``names``
+    ("X,Y,Z"): a tuple of them, or a tuple of such tuples for a repeatable option;
+    ``check(values)`` False refuses them, saying ``problem``."""
+    count = names.count(",") + 1
+
+    def parse(ctx, param, value):
+        if value is None:
+            return None
+        items = value if isinstance(value, tuple) else (value,)
+        out = []
+        for item in items:
+            try:
+                values = tuple(float(v) for v in item.split(","))
+            except ValueError:
+                raise click.BadParameter(f"expected {names} numbers, got {item!r}") from None
+            expected = f"expected {_COUNT_WORDS.get(count, count)} finite numbers {names}"
+            if len(values) != count or not all(math.isfinite(v) for v in values):
+                raise click.BadParameter(f"{expected}, got {item!r}")
+            if check is not None and not check(values):
+                raise click.BadParameter(f"{expected}, {problem}, got {item!r}")
+            out.append(values)
+        return tuple(out) if isinstance(value, tuple) else out[0]
+    return parse
 
 
 machine_option = click.option(
     "-m", "--machine", default="seed", show_default=True, metavar="MACHINE",
     help="Machine file (TOML) or bundled machine name (seed, seed-dm).")
 work_offset_option = click.option(
-    "--work-offset", callback=_parse_offset, metavar="X,Y,Z",
+    "--work-offset", callback=numbers("X,Y,Z"), metavar="X,Y,Z",
     help="Workpiece frame origin in the base frame, machine unit (overrides the machine file).")
 units_option = click.option(
     "--units", type=click.Choice(LENGTH_UNITS), default=None,
@@ -57,24 +74,12 @@ def _parse_start_time(ctx, param, value):
     return moment.timestamp()
 
 
-def _parse_axis(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        numbers = [float(p) for p in value.split(",")]
-    except ValueError:
-        raise click.BadParameter(f"expected I,J,K numbers, got {value!r}") from None
-    if len(numbers) != 3 or not all(abs(v) < float("inf") for v in numbers) or sum(v * v for v in numbers) < 1e-24:
-        raise click.BadParameter(f"expected three finite numbers I,J,K, not all 0, got {value!r}")
-    return numbers
-
-
 def format_options(f):
     """The toolpath's format and the fixed tool axis of three-axis G-code."""
     from pmcam.toolpath import FORMATS
     f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="auto", show_default=True,
                      help="Toolpath format (auto: by content; gcode: any G-code dialect).")(f)
-    return click.option("--tool-axis", callback=_parse_axis, metavar="I,J,K",
+    return click.option("--tool-axis", callback=numbers("I,J,K", lambda v: sum(x * x for x in v) >= 1e-24, "not all 0"), metavar="I,J,K",
                         help="Tool axis of three-axis G-code, workpiece frame (default 0,0,1).")(f)
 
 

@@ -5,19 +5,10 @@ from pathlib import Path
 
 import click
 
-from .options import LENGTH_UNITS, format_options, machine_option, toolpath_argument
+from .options import LENGTH_UNITS, format_options, machine_option, numbers, toolpath_argument
 
 
-def _pair(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        low, high = (float(v) for v in value.split(","))
-    except ValueError:
-        raise click.BadParameter(f"expected MIN,MAX, got {value!r}") from None
-    if high < low:
-        raise click.BadParameter(f"expected MIN <= MAX, got {value!r}")
-    return low, high
+_pair = numbers("MIN,MAX", lambda v: v[0] <= v[1], "MIN <= MAX")
 
 
 def _count(ctx, param, value):

@@ -5,36 +5,12 @@ from pathlib import Path
 
 import click
 
-from .options import machine_option
-
-
-def _numbers(count, what):
-    def parse(ctx, param, value):
-        if value is None:
-            return None
-        items = value if isinstance(value, tuple) else (value,)
-        out = []
-        for item in items:
-            try:
-                numbers = tuple(float(v) for v in item.split(","))
-            except ValueError:
-                raise click.BadParameter(f"expected {what}, got {item!r}") from None
-            if len(numbers) != count:
-                raise click.BadParameter(f"expected {what}, got {item!r}")
-            out.append(numbers)
-        return tuple(out) if isinstance(value, tuple) else out[0]
-    return parse
-
-
-def _range(ctx, param, value):
-    value = _numbers(3, "MIN,MAX,STEP")(ctx, param, value)
-    if value is not None and not (value[2] > 0 and value[1] >= value[0]):
-        raise click.BadParameter(f"expected MIN <= MAX and STEP > 0, got {','.join(f'{v:g}' for v in value)}")
-    return value
+from .options import machine_option, numbers
 
 
 def range_option(name, what):
-    return click.option(f"--{name}", callback=_range, metavar="MIN,MAX,STEP", help=what)
+    return click.option(f"--{name}", callback=numbers("MIN,MAX,STEP", lambda v: v[2] > 0 and v[1] >= v[0],
+                                                               "MIN <= MAX and STEP > 0"), metavar="MIN,MAX,STEP", help=what)
 
 
 @click.command("workspace")
@@ -46,7 +22,7 @@ def range_option(name, what):
               help="First lattice spacing, machine unit (default 0.2 of the seed size, scaled).")
 @click.option("--levels", type=click.IntRange(0, 5), default=1, show_default=True,
               help="Refinements near the boundary, each halving the spacing.")
-@click.option("--orientation", "orientations", multiple=True, callback=_numbers(3, "TILT,AZIMUTH,TORSION"),
+@click.option("--orientation", "orientations", multiple=True, callback=numbers("TILT,AZIMUTH,TORSION"),
               metavar="TILT,AZIMUTH,TORSION", help="A constant-orientation workspace, deg (repeatable; default three "
                                                    "near the rest configuration).")
 @range_option("total-tilt", "Tilts of the total-orientation set, deg (default 40,40,10).")

@@ -264,3 +264,22 @@ def test_the_same_input_and_options_give_the_same_bytes(tmp_path, monkeypatch):
     assert bad.exit_code == 2
     assert bad.output.splitlines()[-1] == ("pmcam: error: SOURCE_DATE_EPOCH must be a whole number of seconds since "
                                            "1970, got 'yesterday'")
+
+
+@pytest.mark.parametrize("command, args, message", [
+    ("check", ["--work-offset", "0,0"], "Invalid value for '--work-offset': expected three finite numbers X,Y,Z, "
+                                        "got '0,0'"),
+    ("check", ["--work-offset", "0,nan,1"], "expected three finite numbers X,Y,Z, got '0,nan,1'"),
+    ("check", ["--work-offset", "0,a,1"], "Invalid value for '--work-offset': expected X,Y,Z numbers, got '0,a,1'"),
+    ("setup", ["--yaw", "5,1"], "Invalid value for '--yaw': expected two finite numbers MIN,MAX, MIN <= MAX, "
+                                "got '5,1'"),
+    ("workspace", ["--x", "1,0,0.1"], "Invalid value for '--x': expected three finite numbers MIN,MAX,STEP, "
+                                      "MIN <= MAX and STEP > 0, got '1,0,0.1'"),
+    ("workspace", ["--orientation", "10,20"], "Invalid value for '--orientation': expected three finite numbers "
+                                              "TILT,AZIMUTH,TORSION, got '10,20'"),
+])
+def test_comma_separated_numbers_are_parsed_alike_by_every_command(command, args, message):
+    """One parser serves every option of comma-separated numbers: the count, finite
+    values and each option's own condition, each refused as a usage error naming it."""
+    result = run(command, *([SAMPLES / "helix_5axis.csv"] if command != "workspace" else []), *args)
+    assert result.exit_code == 2 and message in " ".join(result.output.split())
