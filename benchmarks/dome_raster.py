@@ -57,12 +57,12 @@ def _rest_to_rest(length, v, a, j) -> tuple[float, float]:
     """Jerk-limited (ruckig) and velocity- and acceleration-limited durations of a
     one-dimensional rest-to-rest move of ``length``."""
     from ruckig import InputParameter, Ruckig, Trajectory
+    from pmcam.timing.stretch import rest_to_rest
     inp, trajectory = InputParameter(1), Trajectory(1)
     inp.current_position, inp.target_position = [0.0], [float(length)]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(v)], [float(a)], [float(j)]
     Ruckig(1).calculate(inp, trajectory)
-    va = length / v + v / a if v * v / a < length else 2 * np.sqrt(length / a)
-    return trajectory.duration, va
+    return trajectory.duration, rest_to_rest(length, v, a)
 
 
 def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, float]:
@@ -71,6 +71,7 @@ def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, f
     from pmcam.inputs import InputOptions
     from pmcam.resolve import ResolutionSettings, resolve
     from pmcam.timing import ruckig_move
+    from pmcam.timing.stretch import line_optimum
     machine, toolpath = InputOptions().load(path, lambda fraction: None)
     res = resolve(machine, toolpath, ResolutionSettings())
     q, p = np.asarray(res.actuators), np.asarray(res.path.positions)
@@ -85,11 +86,7 @@ def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, f
         if start + points < len(q):                 # the step-over chord to the next pass
             a, b = q[start + points - 1], q[start + points]
             chord = ruckig_move(machine, a, b, 1e6)
-            dq = np.abs(b - a)
-            moving = dq > 0
-            v_u = np.min(act.velocity_max[moving] / dq[moving])
-            a_u = np.min(act.acceleration_max[moving] / dq[moving])
-            moves.append((float(chord.t[-1]), 2 * np.sqrt(1 / a_u) if v_u ** 2 >= a_u else 1 / v_u + v_u / a_u))
+            moves.append((float(chord.t[-1]), line_optimum(np.abs(b - a), act.velocity_max, act.acceleration_max)))
         jerk += sum(m[0] for m in moves)
         va += sum(m[1] for m in moves)
     return jerk, va

@@ -42,8 +42,9 @@ TIGHTEN_SHARE, SLOW_EXTRA = 0.97, 1.01
 #: A sample counts as at the feed when the TCP runs at this share of it or faster.
 AT_FEED = 0.99
 #: The filtered optimum (the fast way) is taken where it costs at most FILTER_ACCEPT times
-#: the largest a_i / j_i (the window of a jump from rest to an acceleration limit) over the optimum, holds every limit within FILTER_ROUNDS windows, and runs
-#: within FEED_SLACK of the feed.
+#: the largest a_i / j_i (the window of a jump from rest to an acceleration limit) over
+#: the optimum, holds every limit within FILTER_ROUNDS windows, and runs within
+#: FEED_SLACK of the feed.
 FILTER_ACCEPT, FILTER_ROUNDS, FEED_SLACK = 1.0, 3, 1.001
 
 
@@ -112,6 +113,21 @@ def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None)
     return Samples(t, p, v, a, np.full(len(t), np.nan))
 
 
+def rest_to_rest(length: float, v: float, a: float) -> float:
+    """Duration (s) of the velocity- and acceleration-limited move over ``length`` from rest
+    to rest: a trapezoid, or a triangle where it never reaches ``v``."""
+    return 2 * math.sqrt(length / a) if v * v >= a * length else length / v + v / a
+
+
+def line_optimum(dq, vmax, amax) -> float:
+    """:func:`rest_to_rest` of a straight line in joint space whose actuators move by
+    |dq| (7,) within vmax and amax (7,): along it, the path parameter u from 0 to 1."""
+    moving = dq > 1e-15
+    v_u = float(np.min(np.where(moving, vmax / np.maximum(dq, 1e-300), np.inf)))
+    a_u = float(np.min(np.where(moving, amax / np.maximum(dq, 1e-300), np.inf)))
+    return rest_to_rest(1.0, v_u, a_u)
+
+
 def _chord(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) -> Timed:
     """A stretch of two samples, a straight chord in joint space between two stops: ruckig's
     jerk-limited move, its velocities scaled so that the TCP (sigma (2,) long) keeps the
@@ -123,10 +139,7 @@ def _chord(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) 
     if np.isfinite(feed[1]) and length > 0:
         vmax = np.minimum(vmax, np.maximum(feed[1] * dq / length, 1e-12))
     samples = ruckig_move(machine, q[0], q[1], settings.rate, vmax)
-    moving = dq > 1e-15
-    v_u = float(np.min(np.where(moving, vmax / np.maximum(dq, 1e-300), np.inf)))
-    a_u = float(np.min(np.where(moving, act.acceleration_max / np.maximum(dq, 1e-300), np.inf)))
-    optimum = 2 * math.sqrt(1 / a_u) if v_u ** 2 >= a_u else 1 / v_u + v_u / a_u
+    optimum = line_optimum(dq, vmax, act.acceleration_max)
     major = int(np.argmax(dq))
     share = (samples.position[:, major] - q[0, major]) / (q[1, major] - q[0, major]) if dq[major] > 0 else 0.0
     samples.row = rows[0] + np.clip(share, 0.0, 1.0) * (rows[1] - rows[0])
@@ -276,12 +289,17 @@ class _Stretch:
             window *= float(worst[2]) * SLOW_EXTRA           # only the jerk: a longer window
         return None
 
+    def speed_and_feed(self, s_t, sd_t):
+        """The TCP's speed at samples s_t with s_dot sd_t (m,) and the commanded feed there
+        (the interval's; inf for none), (m,) each."""
+        k = np.clip(np.searchsorted(self.s0, s_t, side="left"), 1, len(self.s0) - 1)
+        return self.path(s_t, 1)[:, 7] * sd_t, self.feed[k]
+
     def within_feed(self, s_t, sd_t) -> bool:
         """Whether the TCP keeps within FEED_SLACK of the commanded feed at every sample."""
         for a, b in store.chunks(0, len(s_t)):
-            k = np.clip(np.searchsorted(self.s0, s_t[a:b], side="left"), 1, len(self.s0) - 1)
-            speed = self.path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
-            if np.any(speed > FEED_SLACK * self.feed[k]):
+            speed, feed = self.speed_and_feed(s_t[a:b], sd_t[a:b])
+            if np.any(speed > FEED_SLACK * feed):
                 return False
         return True
 
@@ -293,10 +311,9 @@ class _Stretch:
         at_feed, slow = 0, []
         for a, b in store.chunks(0, len(s_t)):
             row[a:b] = np.interp(s_t[a:b], self.s0, grid_rows)
-            speed = self.path(s_t[a:b], 1)[:, 7] * sd_t[a:b]
-            k = np.clip(np.searchsorted(self.s0, s_t[a:b], side="left"), 1, len(self.s0) - 1)
-            fed = np.isfinite(self.feed[k])
-            fast = fed & (speed >= AT_FEED * self.feed[k])
+            speed, feed = self.speed_and_feed(s_t[a:b], sd_t[a:b])
+            fed = np.isfinite(feed)
+            fast = fed & (speed >= AT_FEED * feed)
             at_feed += int(fast.sum())
             slow.append(np.floor(np.interp(s_t[a:b][~fast & fed], self.s0, grid_rows) + 1e-9).astype(int))
         share = at_feed / len(s_t) if len(s_t) else 1.0
