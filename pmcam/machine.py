@@ -13,6 +13,7 @@ tool axis, fixed in the platform frame) and ``workpiece`` (fixed in the base fra
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MachineFileError
+from .toml_tree import angle, dump_toml, load_toml, merge, number, vector
 from .frames import invert_transforms, poses_to_transforms, transforms_to_poses
 
 #: Length units accepted in machine files and by ``--units``, in metres.
@@ -124,15 +126,15 @@ class Machine:
     @classmethod
     def from_toml_text(cls, text: str, *, source: str = "<string>") -> "Machine":
         """Parse a machine file's text (as :meth:`from_toml`)."""
-        tree = _load_toml(text, source)
-        return _build(_merge(_parent_tree(tree, source), tree, source, prefix=""), source)
+        tree = load_toml(text, source)
+        return _build(merge(_parent_tree(tree, source), tree, source, prefix=""), source)
 
     def with_work_offset(self, origin) -> "Machine":
         """A copy whose workpiece frame origin is ``origin`` (3,), base frame, length unit."""
         origin = np.asarray(origin, dtype=float).reshape(3)
         workpiece = self.workpiece_in_base.copy()
         workpiece[:3, 3] = origin
-        settings = _deep_copy(self.settings)
+        settings = copy.deepcopy(self.settings)
         settings["workpiece"]["origin"] = [float(v) for v in origin]
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
@@ -140,14 +142,14 @@ class Machine:
         """A copy whose workpiece frame is ``workpiece_in_base`` (4, 4), base frame."""
         workpiece = np.array(workpiece_in_base, dtype=float)
         pose = transforms_to_poses(workpiece[None])[0]
-        settings = _deep_copy(self.settings)
+        settings = copy.deepcopy(self.settings)
         settings["workpiece"]["origin"] = [float(v) for v in pose[:3]]
         settings["workpiece"]["zyz_deg"] = [float(v) for v in np.degrees(pose[3:])]
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
     def with_retract(self, retract: float) -> "Machine":
         """A copy whose tool backs off ``retract`` (length unit) to reconfigure."""
-        settings = _deep_copy(self.settings)
+        settings = copy.deepcopy(self.settings)
         settings["tool"]["retract"] = float(retract)
         return dataclasses.replace(self, retract=float(retract), settings=settings)
 
@@ -176,7 +178,7 @@ class Machine:
 
     def to_toml(self) -> str:
         """The machine as used, as a complete TOML file (for log attachments)."""
-        return _dump_toml(self.settings)
+        return dump_toml(self.settings)
 
 
 BUNDLED = ("seed", "seed-dm")
@@ -203,13 +205,6 @@ def _bundled_text(name: str) -> str:
     return resources.files("pmcam").joinpath("machines", f"{name}.toml").read_text("utf-8")
 
 
-def _load_toml(text: str, source: str) -> dict:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
-
-
 def _seed_tree() -> dict:
     return tomllib.loads(_bundled_text("seed"))
 
@@ -231,77 +226,12 @@ def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:
             raise MachineFileError(source, "inherits", f"no machine file {path}" if depth <= 8
                                    else "machine files inherit from each other in a loop")
         text, source = path.read_text(encoding="utf-8"), str(path)
-    parent_tree = _load_toml(text, source)
-    return _merge(_parent_tree(parent_tree, source, depth + 1), parent_tree, source, prefix="")
-
-
-def _deep_copy(tree):
-    if isinstance(tree, dict):
-        return {k: _deep_copy(v) for k, v in tree.items()}
-    if isinstance(tree, list):
-        return [_deep_copy(v) for v in tree]
-    return tree
-
-
-def _merge(defaults: dict, override: dict, source: str, prefix: str) -> dict:
-    """Overlay ``override`` on ``defaults``; a key unknown to ``defaults`` is an error."""
-    merged = _deep_copy(defaults)
-    for key, value in override.items():
-        full = f"{prefix}{key}"
-        if key not in defaults:
-            known = ", ".join(sorted(defaults))
-            raise MachineFileError(source, full, f"unknown key (known here: {known})")
-        if isinstance(defaults[key], dict):
-            if not isinstance(value, dict):
-                raise MachineFileError(source, full, "expected a table")
-            merged[key] = _merge(defaults[key], value, source, prefix=f"{full}.")
-        else:
-            if isinstance(value, dict):
-                raise MachineFileError(source, full, "expected a value, got a table")
-            merged[key] = value
-    return merged
-
-
-def _number(tree: dict, key: str, source: str, *, positive=False, nonnegative=False) -> float:
-    section, _, name = key.rpartition(".")
-    value = tree[section][name] if section else tree[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise MachineFileError(source, key, f"expected a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise MachineFileError(source, key, f"must be finite, got {value}")
-    if positive and value <= 0:
-        raise MachineFileError(source, key, f"must be positive, got {value:g}")
-    if nonnegative and value < 0:
-        raise MachineFileError(source, key, f"must not be negative, got {value:g}")
-    return value
-
-
-def _vector(tree: dict, key: str, source: str, size: int, *, positive=False) -> np.ndarray:
-    section, _, name = key.rpartition(".")
-    value = tree[section][name]
-    if not isinstance(value, list) or len(value) != size:
-        raise MachineFileError(source, key, f"expected a list of {size} numbers, got {value!r}")
-    out = np.empty(size)
-    for i, item in enumerate(value):
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise MachineFileError(source, f"{key}[{i}]", f"expected a finite number, got {item!r}")
-        if positive and item <= 0:
-            raise MachineFileError(source, f"{key}[{i}]", f"must be positive, got {item:g}")
-        out[i] = float(item)
-    out.setflags(write=False)
-    return out
-
-
-def _angle(tree, key, source, *, low=0.0, high=180.0) -> float:
-    value = _number(tree, key, source)
-    if not low < value <= high:
-        raise MachineFileError(source, key, f"must be in ({low:g}, {high:g}] deg, got {value:g}")
-    return math.radians(value)
+    parent_tree = load_toml(text, source)
+    return merge(_parent_tree(parent_tree, source, depth + 1), parent_tree, source, prefix="")
 
 
 def _geometry(tree: dict, source: str) -> Geometry:
-    geometry = Geometry(**{k: _number(tree, f"geometry.{k}", source, positive=True)
+    geometry = Geometry(**{k: number(tree, f"geometry.{k}", source, positive=True)
                            for k in ("R", "r", "a", "b", "c")})
     if geometry.a <= geometry.R - geometry.r:
         raise MachineFileError(
@@ -316,7 +246,7 @@ def _geometry(tree: dict, source: str) -> Geometry:
 
 
 def _actuators(tree: dict, source: str) -> Actuators:
-    limits = {k: _vector(tree, f"actuators.{k}", source, N_ACTUATORS,
+    limits = {k: vector(tree, f"actuators.{k}", source, N_ACTUATORS,
                          positive=k not in ("stroke_min", "stroke_max"))
               for k in ("stroke_min", "stroke_max", "velocity_max", "acceleration_max", "jerk_max")}
     for i in range(N_ACTUATORS):
@@ -334,7 +264,7 @@ def _actuators(tree: dict, source: str) -> Actuators:
 
 def _singularity(tree: dict, source: str) -> Singularity:
     singularity = Singularity(**{
-        k: _number(tree, f"singularity.{k}", source, nonnegative=True)
+        k: number(tree, f"singularity.{k}", source, nonnegative=True)
         for k in ("det_jtheta5_min", "sigma_min_jtheta_min", "sigma_min_ja_min",
                   "kappa_v_min", "kappa_w_min")})
     for k in ("kappa_v_min", "kappa_w_min"):
@@ -347,8 +277,8 @@ def _singularity(tree: dict, source: str) -> Singularity:
 def _frame(tree: dict, section: str, position_key: str, source: str) -> np.ndarray:
     """A (4, 4) frame from a section's position (3,) and ``zyz_deg`` (3,) keys."""
     return poses_to_transforms(np.concatenate([
-        _vector(tree, f"{section}.{position_key}", source, 3),
-        np.radians(_vector(tree, f"{section}.zyz_deg", source, 3))]))
+        vector(tree, f"{section}.{position_key}", source, 3),
+        np.radians(vector(tree, f"{section}.zyz_deg", source, 3))]))
 
 
 def _build(tree: dict, source: str) -> Machine:
@@ -364,44 +294,27 @@ def _build(tree: dict, source: str) -> Machine:
     singularity = _singularity(tree, source)
     tool = _frame(tree, "tool", "tcp_offset", source)
     workpiece = _frame(tree, "workpiece", "origin", source)
-    setup = SetupBounds(_vector(tree, "setup.centre_min", source, 3), _vector(tree, "setup.centre_max", source, 3),
-                        _vector(tree, "setup.yaw_deg", source, 2),
-                        _number(tree, "setup.tilt_max_deg", source, nonnegative=True))
+    setup = SetupBounds(vector(tree, "setup.centre_min", source, 3), vector(tree, "setup.centre_max", source, 3),
+                        vector(tree, "setup.yaw_deg", source, 2),
+                        number(tree, "setup.tilt_max_deg", source, nonnegative=True))
     for key, low, high in [*((f"centre_min[{i}]", setup.centre_min[i], setup.centre_max[i]) for i in range(3)),
                            ("yaw_deg", *setup.yaw_deg)]:
         if low > high:
             raise MachineFileError(source, f"setup.{key}", "min above max" + (" (setup.centre_max)" if "[" in key else ""))
-    rest = _vector(tree, "rest.pose", source, 6).copy()
+    rest = vector(tree, "rest.pose", source, 6).copy()
     rest[3:] = np.radians(rest[3:])
     rest.setflags(write=False)
     return Machine(
         name=name, length_unit=unit, geometry=geometry, actuators=actuators,
-        passive_max_angle=_angle(tree, "passive_joints.max_angle_deg", source),
+        passive_max_angle=angle(tree, "passive_joints.max_angle_deg", source),
         singularity=singularity,
-        tilt_max=_angle(tree, "orientation.tilt_max_deg", source),
-        torsion_max=_angle(tree, "orientation.torsion_max_deg", source),
+        tilt_max=angle(tree, "orientation.tilt_max_deg", source),
+        torsion_max=angle(tree, "orientation.torsion_max_deg", source),
         tool_in_platform=tool,
-        feed_default=_number(tree, "tool.feed_default", source, positive=True),
-        retract=_number(tree, "tool.retract", source, positive=True),
+        feed_default=number(tree, "tool.feed_default", source, positive=True),
+        retract=number(tree, "tool.retract", source, positive=True),
         workpiece_in_base=workpiece, rest_pose=rest,
-        rest_alpha=math.radians(_number(tree, "rest.alpha_deg", source)), setup=setup,
+        rest_alpha=math.radians(number(tree, "rest.alpha_deg", source)), setup=setup,
         source=source, settings=tree)
 
 
-def _dump_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list):
-        return "[" + ", ".join(_dump_value(v) for v in value) + "]"
-    return repr(float(value)) if isinstance(value, float) else str(value)
-
-
-def _dump_toml(tree: dict) -> str:
-    lines = [f"{k} = {_dump_value(v)}" for k, v in tree.items() if not isinstance(v, dict)]
-    for key, table in tree.items():
-        if isinstance(table, dict):
-            lines.append(f"\n[{key}]")
-            lines.extend(f"{k} = {_dump_value(v)}" for k, v in table.items())
-    return "\n".join(lines) + "\n"
