@@ -36,9 +36,10 @@ from .. import store
 
 #: Bisection steps for the window and the time step (share of the window) of the check.
 WINDOW_STEPS, CHECK_SHARE = 24, 0.125
-#: The most check times a window is found on (longer stretches go to the jerk program,
-#: which walks them in windows): 2^20 times, about 27 minutes of a stretch on seed.
-MOST_CHECKS = 1 << 20
+#: The most check times a window is found on, so that its arrays (check times by 8 DOF)
+#: stay a few MB: 2^17 times, about 200 s of a stretch on seed. Longer stretches go to
+#: the jerk program, which walks them in windows (long cycles keep their memory bound).
+MOST_CHECKS = 1 << 17
 
 
 class Profile:

@@ -101,3 +101,19 @@ def test_a_straight_stretch_takes_the_filter_and_holds_every_limit():
     assert st.optimum < t[-1] <= st.optimum * 1.01 + natural + 1e-3
     timed = time_stretch(machine, s, q, sigma, feed, np.arange(len(s), dtype=float), settings)
     np.testing.assert_array_equal(timed.samples.position, position)
+
+
+def test_a_stretch_too_long_for_the_window_search_goes_to_the_jerk_program(monkeypatch):
+    """Past MOST_CHECKS check times (the window search's arrays stay small) the stretch is
+    timed by the jerk program, within the same limits."""
+    import pmcam.timing.filtered as filtered_module
+    machine = load_machine("seed")
+    s, q = _line(machine)
+    feed = np.full(len(s), 30.0 / 60.0)
+    rows = np.arange(len(s), dtype=float)
+    monkeypatch.setattr(filtered_module, "MOST_CHECKS", 16)
+    st = _Stretch(machine, s, q, s.copy(), feed, rows, TimingSettings())
+    assert st.filtered() is None
+    timed = time_stretch(machine, s, q, s.copy(), feed, rows, TimingSettings())
+    j = np.diff(np.asarray(timed.samples.acceleration), axis=0) * 1000.0
+    assert np.all(np.abs(j) <= machine.actuators.jerk_max * (1 + 1e-3)) and timed.duration > st.optimum
