@@ -47,7 +47,7 @@ from .grid import StateSpace, evaluate_states
 from .path import PathPoses, bracket
 from .results import Entry, Resolution, RowReport, SegmentKnots
 from .settings import KNOTS_PER_R, NEAR_MISS, OBJECTIVES, SINGULAR_DEXTERITY, ResolutionSettings
-from .verify import resolve_segment
+from .verify import MEASURES, resolve_segment
 
 __all__ = ["resolve", "resolve_poses", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
            "StateSpace", "search_rows", "evaluate_states", "bracket", "OBJECTIVES"]
@@ -58,25 +58,36 @@ SEGMENT_SHARE = 0.85
 WINDOW_MARGIN = 0.5
 
 
-def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, hear):
+def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, kept, hear):
     """Every sample at its chosen state, a chunk at a time: poses (n, 6), actuators
-    (n, 7), the per-sample measures and the failing rows."""
+    (n, 7), the per-sample measures and the failing rows. ``kept``: (start, stop, values)
+    row ranges whose values the check of their segment's choice kept
+    (:class:`pmcam.resolve.verify.SampleValues`); the other rows are evaluated here."""
     n = len(alpha)
     poses, actuators = store.empty((n, 6)), store.empty((n, 7))
-    per_sample = {k: store.empty(n) for k in ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")}
-    failing = []
+    per_sample = {k: store.empty(n) for k in MEASURES}
+    done = np.zeros(n + 1, dtype=np.int8)           # +1 at a kept range's start, -1 past its end
+    for start, stop, values in kept:
+        for a, b in store.chunks(start, stop):
+            poses[a:b] = values.poses[a - values.lo:b - values.lo]
+            for name in MEASURES:
+                per_sample[name][a:b] = values.measures[name][a - values.lo:b - values.lo]
+        done[start] += 1
+        done[stop] -= 1
+    covered = np.cumsum(done[:-1]) > 0
     for a, b in store.chunks(0, n):
-        poses[a:b] = path.sample_poses(a, b, tau[a:b])
-        result = evaluate_constraints(machine, poses[a:b], alpha[a:b, None])
-        d = result.dexterity
-        per_sample["kappa_v"][a:b], per_sample["kappa_w"][a:b] = d.kappa_v[:, 0], d.kappa_w[:, 0]
-        per_sample["sigma_min_ja"][a:b] = d.sigma_min_ja[:, 0]
-        per_sample["dex"][a:b] = d.measure(objective)[:, 0]
-        per_sample["worst"][a:b] = result.worst[:, 0]
-        failing.append(a + np.flatnonzero(result.worst[:, 0] < 0))
+        fresh = a + np.flatnonzero(~covered[a:b])
+        if fresh.size:
+            poses[fresh] = path.platform_poses(path.positions[fresh], path.rotations[fresh], tau[fresh])
+            result = evaluate_constraints(machine, poses[fresh], alpha[fresh, None])
+            d = result.dexterity
+            for name, column in (("kappa_v", d.kappa_v), ("kappa_w", d.kappa_w), ("sigma_min_ja", d.sigma_min_ja),
+                                 ("dex", d.measure(objective)), ("worst", result.worst)):
+                per_sample[name][fresh] = column[:, 0]
         actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
         hear(SEGMENT_SHARE + (1 - SEGMENT_SHARE) * b / n)
-    failing = np.concatenate(failing) if failing else np.zeros(0, dtype=int)
+    failing = np.concatenate([a + np.flatnonzero(per_sample["worst"][a:b] < 0) for a, b in store.chunks(0, n)]
+                             or [np.zeros(0, dtype=int)])
     return poses, actuators, per_sample, failing
 
 
@@ -257,17 +268,21 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         return lambda k: lambda row: hear(SEGMENT_SHARE * (lo + (hi - lo) * (
             1 - 0.5 ** k + 0.5 ** (k + 1) * (row - lo) / max(hi - lo, 1))) / n)
     alpha, tau = store.empty(n), store.empty(n)
-    segments, closed = [], []
+    segments, closed, kept = [], [], []
     levels = _Levels(machine, path, settings, space)
     for lo, hi in toolpath.segments():
         for seg, a_s, t_s in _resolve_pieces(levels, lo, hi, alpha_ends, passing, closed, settings.reconfigure):
             start = seg.lo + (seg.entry is not None)      # (a switch row keeps the state the cut arrives in)
             for a, b in store.chunks(start, seg.hi):
                 alpha[a:b], tau[a:b] = a_s[a - seg.lo:b - seg.lo], t_s[a - seg.lo:b - seg.lo]
+            if seg.samples is not None:
+                kept.append((start, seg.hi, seg.samples))
             segments.append(seg)
             del a_s, t_s
         store.release()
-    poses, actuators, per_sample, failing = _per_sample(machine, path, settings.objective, alpha, tau, hear)
+    poses, actuators, per_sample, failing = _per_sample(machine, path, settings.objective, alpha, tau, kept, hear)
+    for seg in segments:
+        seg.samples = None               # (their values are the resolution's now)
     resolution = Resolution(
         settings=settings, alphas_grid=space.alphas, path=path, alpha=alpha, tau=tau, poses=poses,
         actuators=actuators, kappa_v=per_sample["kappa_v"], kappa_w=per_sample["kappa_w"],

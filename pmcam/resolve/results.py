@@ -51,6 +51,7 @@ class SegmentKnots:
     failures: int = 0
     died: tuple = ()           # (s0, s1): the knot interval where the DP's reachable set died
     entry: Entry | None = None  # set where the segment begins with a reconfiguration
+    samples: object = None     # the samples' values at this choice (a verify.SampleValues), where kept
 
     @property
     def connected(self) -> bool:

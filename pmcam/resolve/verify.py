@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from .. import store
+from ..constraints import evaluate_constraints
 from .grid import StateSpace
 from .passage import Outside
 from .results import SegmentKnots
@@ -51,17 +52,37 @@ def to_samples(space: StateSpace, seg: SegmentKnots):
     return a_s, t_s
 
 
-def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None) -> np.ndarray:
-    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,));
-    ``progress(row)`` hears each chunk's end."""
+#: The measures kept for every sample of a segment's choice (:class:`SampleValues`).
+MEASURES = ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")
+
+
+@dataclass
+class SampleValues:
+    """Samples lo..hi-1 at a choice: their platform poses (n, 6) and each of MEASURES (n,),
+    in :mod:`pmcam.store` arrays; what the resolution reports per sample, kept from the
+    pass that checked the choice so that no second pass evaluates it again."""
+    lo: int
+    poses: np.ndarray
+    measures: dict
+
+
+def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None) -> tuple[np.ndarray, SampleValues]:
+    """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,)),
+    and the samples' values there; ``progress(row)`` hears each chunk's end."""
     out = []
+    values = SampleValues(lo, store.empty((hi - lo, 6)), {k: store.empty(hi - lo) for k in MEASURES})
     for a, b in store.chunks(lo, hi):
         poses = space.path.sample_poses(a, b, tau[a - lo:b - lo])
-        worst = space.evaluate(poses, alpha[a - lo:b - lo, None])[1]
-        out.append(a - lo + np.flatnonzero(worst[:, 0] < 0))
+        result = evaluate_constraints(space.machine, poses, alpha[a - lo:b - lo, None])
+        d = result.dexterity
+        values.poses[a - lo:b - lo] = poses
+        for name, column in (("kappa_v", d.kappa_v), ("kappa_w", d.kappa_w), ("sigma_min_ja", d.sigma_min_ja),
+                             ("dex", d.measure(space.objective)), ("worst", result.worst)):
+            values.measures[name][a - lo:b - lo] = column[:, 0]
+        out.append(a - lo + np.flatnonzero(result.worst[:, 0] < 0))
         if progress:
             progress(b)
-    return np.concatenate(out) if out else np.zeros(0, dtype=int)
+    return (np.concatenate(out) if out else np.zeros(0, dtype=int)), values
 
 
 def _split_points(seg: SegmentKnots, s_samples, bad, bad_mid) -> np.ndarray:
@@ -97,14 +118,17 @@ def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi
     extra = np.zeros(0)
     s_segment = space.path.s[lo:hi]
     cache = GridCache()
+    best = None                        # (failures, values) of the first choice that fails least
     for round_ in range(settings.repair_rounds + 1):
         candidates = []
         for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside, quick=not final):
             a_s, t_s = to_samples(space, seg)
-            bad = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
+            bad, values = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
             passes += 1
             bad_mid = failing_midpoints(space, seg)
             candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
+            if best is None or candidates[-1][0] < best[0]:      # (the first of the fewest, as min picks)
+                best = (candidates[-1][0], values)
             # no repair (nor the other candidate) mends a knot without a feasible state,
             # or knots the DP cannot join
             hopeless = not seg.summary.feasible.all() or not seg.connected
@@ -117,5 +141,6 @@ def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi
         extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
     failures, seg, a_s, t_s, bad, bad_mid = min(candidates, key=lambda c: c[0])
     seg.failures = int(failures)
+    seg.samples = best[1]
     failing_s = np.concatenate([s_segment[bad], (seg.s[bad_mid] + seg.s[bad_mid + 1]) / 2])
     return SegmentChoice(seg, a_s, t_s, failing_s, cache, passes)
