@@ -79,7 +79,8 @@ def format_options(f):
     from pmcam.toolpath import FORMATS
     f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="auto", show_default=True,
                      help="Toolpath format (auto: by content; gcode: any G-code dialect).")(f)
-    return click.option("--tool-axis", callback=numbers("I,J,K", lambda v: sum(x * x for x in v) >= 1e-24, "not all 0"), metavar="I,J,K",
+    nonzero = numbers("I,J,K", lambda v: sum(x * x for x in v) >= 1e-24, "not all 0")
+    return click.option("--tool-axis", callback=nonzero, metavar="I,J,K",
                         help="Tool axis of three-axis G-code, workpiece frame (default 0,0,1).")(f)
 
 

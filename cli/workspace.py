@@ -8,9 +8,11 @@ import click
 from .options import machine_option, numbers
 
 
+_RANGE = numbers("MIN,MAX,STEP", lambda v: v[2] > 0 and v[1] >= v[0], "MIN <= MAX and STEP > 0")
+
+
 def range_option(name, what):
-    return click.option(f"--{name}", callback=numbers("MIN,MAX,STEP", lambda v: v[2] > 0 and v[1] >= v[0],
-                                                               "MIN <= MAX and STEP > 0"), metavar="MIN,MAX,STEP", help=what)
+    return click.option(f"--{name}", callback=_RANGE, metavar="MIN,MAX,STEP", help=what)
 
 
 @click.command("workspace")

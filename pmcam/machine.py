@@ -17,7 +17,6 @@ import copy
 import dataclasses
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -206,7 +205,7 @@ def _bundled_text(name: str) -> str:
 
 
 def _seed_tree() -> dict:
-    return tomllib.loads(_bundled_text("seed"))
+    return load_toml(_bundled_text("seed"), "seed")
 
 
 def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:

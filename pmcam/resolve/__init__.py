@@ -37,7 +37,6 @@ from dataclasses import replace
 import numpy as np
 
 from .. import store
-from ..constraints import evaluate_constraints
 from ..frames import poses_to_transforms, transforms_to_poses
 from ..kinematics import inverse_kinematics
 from ..machine import Machine
@@ -47,7 +46,7 @@ from .grid import StateSpace, evaluate_states
 from .path import PathPoses, bracket
 from .results import Entry, Resolution, RowReport, SegmentKnots
 from .settings import KNOTS_PER_R, NEAR_MISS, OBJECTIVES, SINGULAR_DEXTERITY, ResolutionSettings
-from .verify import MEASURES, resolve_segment
+from .verify import MEASURES, resolve_segment, sample_measures
 
 __all__ = ["resolve", "resolve_poses", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
            "StateSpace", "search_rows", "evaluate_states", "bracket", "OBJECTIVES"]
@@ -79,11 +78,8 @@ def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, k
         fresh = a + np.flatnonzero(~covered[a:b])
         if fresh.size:
             poses[fresh] = path.platform_poses(path.positions[fresh], path.rotations[fresh], tau[fresh])
-            result = evaluate_constraints(machine, poses[fresh], alpha[fresh, None])
-            d = result.dexterity
-            for name, column in (("kappa_v", d.kappa_v), ("kappa_w", d.kappa_w), ("sigma_min_ja", d.sigma_min_ja),
-                                 ("dex", d.measure(objective)), ("worst", result.worst)):
-                per_sample[name][fresh] = column[:, 0]
+            for name, column in sample_measures(machine, objective, poses[fresh], alpha[fresh]).items():
+                per_sample[name][fresh] = column
         actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
         hear(SEGMENT_SHARE + (1 - SEGMENT_SHARE) * b / n)
     failing = np.concatenate([a + np.flatnonzero(per_sample["worst"][a:b] < 0) for a, b in store.chunks(0, n)]

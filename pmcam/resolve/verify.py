@@ -66,6 +66,15 @@ class SampleValues:
     measures: dict
 
 
+def sample_measures(machine, objective: str, poses, alpha) -> dict:
+    """Each of MEASURES (k,) ("worst" the worst normalised margin) of poses (k, 6) at
+    their alpha (k,)."""
+    result = evaluate_constraints(machine, poses, alpha[:, None])
+    d = result.dexterity
+    columns = (d.kappa_v, d.kappa_w, d.sigma_min_ja, d.measure(objective), result.worst)
+    return {name: column[:, 0] for name, column in zip(MEASURES, columns)}
+
+
 def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None) -> tuple[np.ndarray, SampleValues]:
     """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,)),
     and the samples' values there; ``progress(row)`` hears each chunk's end."""
@@ -73,13 +82,11 @@ def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=No
     values = SampleValues(lo, store.empty((hi - lo, 6)), {k: store.empty(hi - lo) for k in MEASURES})
     for a, b in store.chunks(lo, hi):
         poses = space.path.sample_poses(a, b, tau[a - lo:b - lo])
-        result = evaluate_constraints(space.machine, poses, alpha[a - lo:b - lo, None])
-        d = result.dexterity
+        measures = sample_measures(space.machine, space.objective, poses, alpha[a - lo:b - lo])
         values.poses[a - lo:b - lo] = poses
-        for name, column in (("kappa_v", d.kappa_v), ("kappa_w", d.kappa_w), ("sigma_min_ja", d.sigma_min_ja),
-                             ("dex", d.measure(space.objective)), ("worst", result.worst)):
-            values.measures[name][a - lo:b - lo] = column[:, 0]
-        out.append(a - lo + np.flatnonzero(result.worst[:, 0] < 0))
+        for name, column in measures.items():
+            values.measures[name][a - lo:b - lo] = column
+        out.append(a - lo + np.flatnonzero(measures["worst"] < 0))
         if progress:
             progress(b)
     return (np.concatenate(out) if out else np.zeros(0, dtype=int)), values

@@ -85,7 +85,7 @@ def filtered(profile: Profile, window: float, t):
     return (a1 - a0) / window, (s1 - s0) / window, (v1 - v0) / window
 
 
-def smallest_window(profile: Profile, accelerations, jerk_max, longest: float) -> float:
+def smallest_window(profile: Profile, accelerations, jerk_max, longest: float) -> float | None:
     """The smallest window T <= ``longest`` for which every actuator's first-order jerk
     (a_i(t) - a_i(t - T)) / T stays within jerk_max (7,), where ``accelerations(t)``
     gives the original's actuator accelerations (m, 7) at times t (module docstring);
@@ -114,18 +114,18 @@ def smallest_window(profile: Profile, accelerations, jerk_max, longest: float) -
     return hi
 
 
-def filtered_samples(profile: Profile, window: float, rate: float, slow: float = 1.0):
-    """t, s, s_dot, s_ddot of the filtered profile sampled at ``rate``, slowed uniformly
-    by ``slow`` >= 1 and stretched to a whole number of samples, in :mod:`pmcam.store`
-    arrays a chunk at a time. Ends exactly at rest."""
-    total = (profile.duration + window) * slow
+def filtered_samples(profile: Profile, window: float, rate: float):
+    """t, s, s_dot, s_ddot of the filtered profile sampled at ``rate``, stretched to a
+    whole number of samples, in :mod:`pmcam.store` arrays a chunk at a time. Ends
+    exactly at rest."""
+    total = profile.duration + window
     steps = max(1, int(math.ceil(total * rate - 1e-9)))
-    c = steps / rate / (profile.duration + window)          # seconds per unslowed second
+    c = steps / rate / total                                # the stretch
     count = steps + 1
     t, s, sd, sdd = (store.empty(count) for _ in range(4))
     for a, b in store.chunks(0, count):
         t[a:b] = np.arange(a, b) / rate
-        sa, sda, sdda = filtered(profile, window, np.minimum(t[a:b] / c, profile.duration + window))
+        sa, sda, sdda = filtered(profile, window, np.minimum(t[a:b] / c, total))
         s[a:b], sd[a:b], sdd[a:b] = sa, sda / c, sdda / c ** 2
     s[-1], sd[-1], sdd[-1] = profile.s0[-1], 0.0, 0.0
     return t, s, sd, sdd
