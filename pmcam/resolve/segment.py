@@ -145,7 +145,7 @@ def _end_cells(alpha_ends, k: int, m: int) -> dict:
 
 
 def _solve_island(space, settings, lo, hi, s_k, frames: KnotFrames, scores: _Scores, a, circular_tau, taus,
-                  mixed: bool = False):
+                  mixed: bool = False, probes=()):
     """The DP's, the refinement's and the smoothed alpha and tau (each (b - a,)) of the
     knots a..b-1 of one island; returns (raw alpha, raw tau, alpha, tau, and () where the
     DP found a path, else the knot interval (s0, s1) where its reachable set died). ``mixed``: knots of several spacings (a finer level's window), whose
@@ -164,19 +164,20 @@ def _solve_island(space, settings, lo, hi, s_k, frames: KnotFrames, scores: _Sco
     raw = (al, ta)
     if settings.smoothing_length > 0:
         al, ta = smooth_knots(space, lo, hi, s_k, part, al, ta, choice.floor,
-                              settings.smoothing_length * space.machine.geometry.r)
+                              settings.smoothing_length * space.machine.geometry.r, probes)
     died = () if choice.found else (float(s_k[max(choice.died_at - 1, 0)]), float(s_k[choice.died_at]))
     return raw[0], raw[1], al, ta, died
 
 
 def solve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: int, extra,
                   alpha_ends=None, cache: GridCache | None = None,
-                  outside: Outside | None = None, quick: bool = False) -> list[SegmentKnots]:
+                  outside: Outside | None = None, quick: bool = False, probes=()) -> list[SegmentKnots]:
     """Solve samples lo..hi-1 on their knots (with the path parameters ``extra`` added).
     ``alpha_ends``: pin alpha (rad) at the first and last knot (None: that end free). ``cache``: the grids of
     an earlier solve of the same segment on the same grid (updated). ``outside``: a finer
     level's window and the coarser level's grids around it. ``quick``: where a knot has
-    no feasible state, stop at the nearest states (a finer level follows).
+    no feasible state, stop at the nearest states (a finer level follows). ``probes``:
+    path parameters the smoothing checks besides knots and midpoints.
 
     Returns the segment with its knots smoothed (:func:`smooth_knots`) and, when the
     smoothing is on, the same segment with the DP's and the refinement's own knots (for
@@ -202,7 +203,7 @@ def solve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi: 
     for a, b in ([] if quick and not feasible.all() else runs(feasible)):
         raw[0][a:b], raw[1][a:b], alpha[a:b], tau[a:b], island_died = _solve_island(
             space, settings, lo, hi, s_k[a:b], frames, scores, a, summary.circular_tau, summary.taus,
-            outside is not None)
+            outside is not None, probes)
         died = died or island_died
     out = []
     for alpha, tau in [(alpha, tau)] + ([raw] if settings.smoothing_length > 0 else []):

@@ -23,6 +23,9 @@ SEARCH_BLOCK = 2048
 #: and how much heavier a failing knot's weight grows each round.
 SMOOTHING_ROUNDS = 12
 SMOOTHING_PULL = 1000.0
+#: Times a segment's knots are smoothed again, checked where the smoothed curve failed
+#: between knots, before the DP's own knots are taken instead.
+PROBE_ROUNDS = 3
 #: Rows that miss feasibility on the grid by less than this normalised margin (a share
 #: of a constraint's scale) are searched again on the finest grid.
 NEAR_MISS = 0.5

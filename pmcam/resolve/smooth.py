@@ -58,11 +58,16 @@ def _third_derivative_map(t, k):
 
 class _Checker:
     """Which knots a smoothed choice spoils: they leave the workspace or the dexterity
-    floor, or border an interval midpoint that leaves the workspace."""
+    floor, or border an interval midpoint or a probe (path parameters where an earlier
+    smoothing failed between knots) that leaves the workspace."""
 
-    def __init__(self, space: StateSpace, lo, hi, s_k, knots: KnotFrames, floor):
+    def __init__(self, space: StateSpace, lo, hi, s_k, knots: KnotFrames, floor, probes=()):
         self.space, self.knots, self.s_k, self.floor = space, knots, s_k, floor
-        self.mid_s = (s_k[:-1] + s_k[1:]) / 2
+        probes = np.asarray(probes, dtype=float)
+        probes = probes[(probes > s_k[0]) & (probes < s_k[-1])]
+        self.mid_s = np.concatenate([(s_k[:-1] + s_k[1:]) / 2, probes])
+        # the knot interval of each point: the knots either side of it are the ones to pull
+        self.interval = np.clip(np.searchsorted(s_k, self.mid_s, side="right") - 1, 0, len(s_k) - 2)
         self.mid_pos, self.mid_rot = space.path.interpolate(self.mid_s, lo, hi)
 
     def failing(self, a, tt) -> np.ndarray:
@@ -72,9 +77,9 @@ class _Checker:
         bad = (worst[:, 0] < 0) | (dex[:, 0] < self.floor)
         mid_a, mid_t = knot_curves(self.s_k, a, tt, self.mid_s)
         mid_poses = space.path.platform_poses(self.mid_pos, self.mid_rot, mid_t)
-        mid_bad = space.evaluate(mid_poses, mid_a[:, None])[1][:, 0] < 0
-        bad[:-1] |= mid_bad
-        bad[1:] |= mid_bad
+        mid_bad = self.interval[space.evaluate(mid_poses, mid_a[:, None])[1][:, 0] < 0]
+        bad[mid_bad] = True
+        bad[mid_bad + 1] = True
         return bad
 
 
@@ -90,7 +95,7 @@ def _smoothed(penalty, c, keep, weight):
 
 
 def smooth_knots(space: StateSpace, lo: int, hi: int, s_k, knots: KnotFrames, alpha, tau, floor: float,
-                 length: float):
+                 length: float, probes=()):
     """Smooth the knot values alpha, tau (K,) at s_k (K,) of samples lo..hi-1: minimise
 
         sum w (c - c*)^2 + mu integral (c''')^2 ds,   mu = length^6 / h
@@ -99,7 +104,7 @@ def smooth_knots(space: StateSpace, lo: int, hi: int, s_k, knots: KnotFrames, al
     end knots and pinned torsions kept. Where the smoothed state leaves the workspace or
     the dexterity floor (at a knot, or at an interval midpoint), w there and next to it
     grows SMOOTHING_PULL-fold, pulling the curve back to the knot values, and the check
-    is repeated; knots the unsmoothed choice already fails are the repairs' business.
+    is repeated (also at ``probes``, path parameters where samples failed before); knots the unsmoothed choice already fails are the repairs' business.
     After SMOOTHING_ROUNDS rounds the knots stay as they were."""
     from scipy.sparse import diags
     k = len(s_k)
@@ -113,7 +118,7 @@ def smooth_knots(space: StateSpace, lo: int, hi: int, s_k, knots: KnotFrames, al
     held = np.zeros(k, dtype=bool)             # kept exactly: the ends (a free smoother
     held[[0, -1]] = True                       # would swing them about) and pinned torsions
     held_tau = held | (np.zeros(k, dtype=bool) if knots.pinned is None else ~np.isnan(knots.pinned))
-    checker = _Checker(space, lo, hi, s_k, knots, floor)
+    checker = _Checker(space, lo, hi, s_k, knots, floor, probes)
     before = checker.failing(alpha, tau)
     weight = np.ones(k)
     for _ in range(SMOOTHING_ROUNDS):

@@ -21,7 +21,7 @@ from .grid import StateSpace
 from .passage import Outside
 from .results import SegmentKnots
 from .segment import GridCache, solve_segment
-from .settings import ResolutionSettings
+from .settings import PROBE_ROUNDS, ResolutionSettings
 
 
 def failing_midpoints(space: StateSpace, seg: SegmentKnots) -> np.ndarray:
@@ -122,32 +122,42 @@ def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi
     counts on from ``passes``). ``outside``: a finer level's window (see
     :func:`pmcam.resolve.segment.solve_segment`); ``final``: no finer level follows (else
     a segment with a knot that has no feasible state stops at its nearest states)."""
-    extra = np.zeros(0)
+    extra, probes = np.zeros(0), np.zeros(0)
     s_segment = space.path.s[lo:hi]
     cache = GridCache()
-    best = None                        # (failures, values) of the first choice that fails least
-    for round_ in range(settings.repair_rounds + 1):
+    round_, probing, held = 0, 0, None
+    while True:
         candidates = []
-        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside, quick=not final):
+        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside, quick=not final,
+                                 probes=probes):
+            if held is not None and candidates:
+                candidates.append(held)        # (the DP's own knots, checked in the round before)
+                break
             a_s, t_s = to_samples(space, seg)
             bad, values = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
             passes += 1
             bad_mid = failing_midpoints(space, seg)
-            candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid))
-            if best is None or candidates[-1][0] < best[0]:      # (the first of the fewest, as min picks)
-                best = (candidates[-1][0], values)
+            candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid, values))
             # no repair (nor the other candidate) mends a knot without a feasible state,
             # or knots the DP cannot join
             hopeless = not seg.summary.feasible.all() or not seg.connected
             if candidates[-1][0] == 0 or hopeless:
                 break
-        _, seg, a_s, t_s, bad, bad_mid = candidates[-1]
+        if len(candidates) == 2 and candidates[1][0] == 0 and probing < PROBE_ROUNDS:
+            # the smoothed knots fail between knots where the DP's own hold: smooth them
+            # again, checking there too, rather than give up the smoothing everywhere
+            _, smoothed, _, _, bad, bad_mid, _ = candidates[0]
+            probes = np.union1d(probes, np.concatenate([s_segment[bad],
+                                                        (smoothed.s[bad_mid] + smoothed.s[bad_mid + 1]) / 2]))
+            probing, held = probing + 1, candidates[1]
+            continue
+        _, seg, a_s, t_s, bad, bad_mid, _ = candidates[-1]
         split = _split_points(seg, s_segment, bad, bad_mid)
         if split.size == 0 or hopeless or round_ == settings.repair_rounds:
             break
         extra = np.unique(np.concatenate([extra, (seg.s[split] + seg.s[split + 1]) / 2]))
-    failures, seg, a_s, t_s, bad, bad_mid = min(candidates, key=lambda c: c[0])
+        round_, held = round_ + 1, None
+    failures, seg, a_s, t_s, bad, bad_mid, seg.samples = min(candidates, key=lambda c: c[0])
     seg.failures = int(failures)
-    seg.samples = best[1]
     failing_s = np.concatenate([s_segment[bad], (seg.s[bad_mid] + seg.s[bad_mid + 1]) / 2])
     return SegmentChoice(seg, a_s, t_s, failing_s, cache, passes)

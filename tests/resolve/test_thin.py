@@ -113,3 +113,22 @@ def test_the_sparse_screen_of_check_changes_no_rows_answer(seed, peak, infeasibl
     screened = [r.row for r in search_rows(space, rows[~proved], finest) if not r.feasible]
     assert screened == full and len(full) == infeasible
     assert proved.sum() > 0.8 * len(tp) and not proved[400]          # the peak needs the fine grid
+
+
+def test_knots_smoothed_again_where_the_smoothed_curve_failed_between_knots(seed, monkeypatch):
+    """With the DP's floor at the kept one (no room for the smoothing), the thin-passage
+    sample's smoothed knots fail at 38 samples between knots where the DP's own knots
+    hold. Rather than take the DP's knots (whose actuator path turns sharply at rows
+    3656-3660, where the machine would stop), the knots are smoothed again, checked at
+    those samples too: every sample feasible, and the actuator path turns only where
+    the toolpath does (row 4003, where its motion changes from the spiral to the lean,
+    and row 6002, where the lean reverses)."""
+    from pmcam.resolve import dp as dp_module
+    from pmcam.timing.blend import corner_rows
+    from pmcam.toolpath import read_toolpath
+    from conftest import SAMPLES
+    monkeypatch.setattr(dp_module, "FLOOR_HEADROOM", 0.0)
+    tp = read_toolpath(SAMPLES / "thin_passage_5axis.csv", seed)
+    r = resolve(seed, tp, compare=False)
+    assert r.ok and r.worst.min() >= 0
+    np.testing.assert_array_equal(corner_rows(r.actuators, 0, len(tp))[0], [4003, 6002])
