@@ -10,7 +10,8 @@ feasible sets would leave the workspace between knots), separably in alpha then 
 alpha is circular; tau is circular or an arc. Scores are (K, p, m) with -inf where a
 knot may not sit. The trapezoid weights w and ``ca = lambda da^2 / ds`` discretise the
 objective of :mod:`pmcam.resolve`. A max-min DP with the same transitions gives the
-dexterity floor's reference.
+dexterity floor's reference; the DP itself keeps a floor a little above the one kept
+along the path (FLOOR_HEADROOM), which leaves the knot smoothing room.
 
 A long run of knots is processed a chunk at a time (:func:`solve_run`): the value at
 each chunk's start is kept, and each chunk's choices are recomputed from there on the
@@ -26,6 +27,11 @@ from typing import Callable
 
 import numpy as np
 from numba import njit
+
+#: The DP's own dexterity floor lies this share of the way from the floor kept along the
+#: path to the best achievable minimum: the knot smoothing after it then has room to
+#: move its choice without falling below the kept floor.
+FLOOR_HEADROOM = 0.25
 
 
 @njit(cache=True)
@@ -235,10 +241,11 @@ class RunChoice:
     died_at: int = -1
 
 
-def _floor(run: RunProblem, spans, w) -> float:
-    """The dexterity floor: a share of the max-min DP's best minimum along the run."""
+def _floor(run: RunProblem, spans, w) -> tuple[float, float]:
+    """The dexterity floor (a share of the max-min DP's best minimum along the run) and
+    the DP's own, FLOOR_HEADROOM of the way from it to the best."""
     if run.floor_share <= 0:
-        return 0.0
+        return 0.0, 0.0
     value = None
     for u, v in spans:
         sc, passable = run.view(u, v)
@@ -246,7 +253,10 @@ def _floor(run: RunProblem, spans, w) -> float:
             value = sc[0].copy()
         _bottleneck_pass(sc, passable, w[u:], w[u:], run.circular_t, value)
     best = float(value.max())
-    return run.floor_share * best if np.isfinite(best) else 0.0
+    if not np.isfinite(best):
+        return 0.0, 0.0
+    floor = run.floor_share * best
+    return floor, floor + FLOOR_HEADROOM * (best - floor)
 
 
 def solve_run(run: RunProblem) -> RunChoice:
@@ -266,7 +276,7 @@ def solve_run(run: RunProblem) -> RunChoice:
          else np.asarray(run.widths, dtype=np.int64))
     # chunk c covers knots starts[c]..ends[c]-1, and its rows start one knot earlier
     spans = [(max(a - 1, 0), min(a + run.chunk, k)) for a in range(0, k, run.chunk)]
-    floor = _floor(run, spans, w)
+    floor, own = _floor(run, spans, w)
 
     def scored(u, v, floor):
         sc, passable = run.view(u, v)
@@ -279,7 +289,9 @@ def solve_run(run: RunProblem) -> RunChoice:
         _dp_pass(sc, passable, weights[u:v], ca[u:], cb[u:], w[u:], w[u:], run.circular_t, value, *args,
                  alive[u:v])
         return args
-    for attempt_floor in ((floor, 0.0) if floor > 0 else (0.0,)):
+    # the DP keeps its own floor, above the one kept after it, so that the smoothing of
+    # its choice has room; where the floor disconnects the path it is dropped
+    for attempt_floor in ((own, 0.0) if floor > 0 else (0.0,)):
         checkpoints = []
         value = None
         for u, v in spans:
@@ -290,8 +302,7 @@ def solve_run(run: RunProblem) -> RunChoice:
             args = forward(sc, passable, u, v, value)
         found, bj, bi = _best_state(value)
         if found:
-            floor = attempt_floor
-            break                          # (else the floor disconnects the path: drop it)
+            break
     ia = np.zeros(k, dtype=np.int64)
     it = np.zeros(k, dtype=np.int64)
     if not found:
@@ -300,8 +311,8 @@ def solve_run(run: RunProblem) -> RunChoice:
     for c in range(len(spans) - 1, -1, -1):
         u, v = spans[c]
         if c < len(spans) - 1:         # (the last chunk's choices are still those of the forward pass)
-            args = forward(*scored(u, v, floor), u, v, checkpoints[c].copy())
+            args = forward(*scored(u, v, attempt_floor), u, v, checkpoints[c].copy())
         ca_idx, ct_idx = _dp_backtrack(*args, bj, bi)
         ia[u:v], it[u:v] = ca_idx, ct_idx
         bj, bi = int(ct_idx[0]), int(ca_idx[0])
-    return RunChoice(ia, it, weights, floor)
+    return RunChoice(ia, it, weights, floor if attempt_floor else 0.0)

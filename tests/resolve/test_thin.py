@@ -115,6 +115,24 @@ def test_the_sparse_screen_of_check_changes_no_rows_answer(seed, peak, infeasibl
     assert proved.sum() > 0.8 * len(tp) and not proved[400]          # the peak needs the fine grid
 
 
+@pytest.mark.parametrize("dip, cell", [(0.92, 0), (0.93, 4)])
+def test_the_dp_keeps_a_floor_above_the_kept_one_for_the_smoothing(dip, cell):
+    """Two disconnected bands of alpha: cell 0 at dexterity 1 everywhere (the best
+    minimum, so the kept floor is 0.9), cell 4 at 2 except one knot at ``dip``. The DP
+    keeps its own floor a quarter of the way from the kept floor to the best (0.925),
+    so a dip to 0.92 rules cell 4 out and one to 0.93 does not; it reports the kept
+    floor, the one the smoothing after it holds."""
+    score = np.full((5, 1, 8), -np.inf)
+    score[:, 0, 0] = 1.0
+    score[:, 0, 4] = 2.0
+    score[2, 0, 4] = dip
+    run = RunProblem(np.linspace(0, 1, 5), lambda u, v: (score[u:v], np.isfinite(score[u:v])), 1e-3, 1.0,
+                     8, 1, 2, 0.9, False, 8)
+    choice = solve_run(run)
+    assert choice.found and choice.floor == pytest.approx(0.9)
+    np.testing.assert_array_equal(choice.alpha_index, np.full(5, cell))
+
+
 def test_knots_smoothed_again_where_the_smoothed_curve_failed_between_knots(seed, monkeypatch):
     """With the DP's floor at the kept one (no room for the smoothing), the thin-passage
     sample's smoothed knots fail at 38 samples between knots where the DP's own knots
