@@ -57,10 +57,16 @@ def finite(x: float) -> float:
     return x if math.isfinite(x) else 0.0
 
 
-def quaternion(rotation: np.ndarray) -> dict:
+def quaternions(rotations: np.ndarray) -> list[dict]:
+    """Rotation matrices (k, 3, 3) as k foxglove.Quaternion dicts (one conversion for all)."""
     from scipy.spatial.transform import Rotation
-    x, y, z, w = Rotation.from_matrix(rotation).as_quat()
-    return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
+    if len(rotations) == 0:
+        return []
+    return [{"x": x, "y": y, "z": z, "w": w} for x, y, z, w in Rotation.from_matrix(rotations).as_quat().tolist()]
+
+
+def quaternion(rotation: np.ndarray) -> dict:
+    return quaternions(np.asarray(rotation)[None])[0]
 
 
 def vector(p, scale) -> dict:
@@ -79,19 +85,21 @@ def joints(plan: LoggedPlan, scale: float):
 def frames(plan: LoggedPlan, machine: Machine, scale: float):
     tool_rot = quaternion(machine.tool_in_platform[:3, :3])
     tool_pos = vector(machine.tool_in_platform[:3, 3], scale)
+    rotations = quaternions(plan.platform_in_base[:, :3, :3])
     for j, ns in enumerate(plan.stamps):
         yield ns, "/tf", {"timestamp": stamp(ns), "parent_frame_id": "base", "child_frame_id": "platform",
                           "translation": vector(plan.platform_in_base[j, :3, 3], scale),
-                          "rotation": quaternion(plan.platform_in_base[j, :3, :3])}
+                          "rotation": rotations[j]}
         yield ns, "/tf", {"timestamp": stamp(ns), "parent_frame_id": "platform", "child_frame_id": "tool",
                           "translation": tool_pos, "rotation": tool_rot}
 
 
 def tcp(plan: LoggedPlan, scale: float):
+    rotations = quaternions(plan.tool_in_base[:, :3, :3])
     for j, ns in enumerate(plan.stamps):
         yield ns, "/tcp", {"timestamp": stamp(ns), "frame_id": "base", "pose": {
             "position": vector(plan.tool_in_base[j, :3, 3], scale),
-            "orientation": quaternion(plan.tool_in_base[j, :3, :3])}}
+            "orientation": rotations[j]}}
 
 
 def _shares(values: np.ndarray) -> list:

@@ -22,6 +22,7 @@ Entity ids are stable: ``base``, ``rails``, ``toolpath``, ``tool`` once; ``limb1
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -99,15 +100,32 @@ def mechanism(machine: Machine, poses, position) -> Mechanism:
     return Mechanism(lower, platform.joints, use, centre, np.nan_to_num(platform.rho))
 
 
+@functools.lru_cache(maxsize=None)
+def _digits(scale: float) -> int:
+    """Decimal digits of a length in metres to :data:`_PRECISION` (machine unit)."""
+    return int(math.ceil(-math.log10(_PRECISION * scale)))
+
+
+def _vs(points, scale) -> list[dict]:
+    """Points (k, 3) in the machine unit as foxglove.Vector3 dicts in metres, to :data:`_PRECISION`."""
+    d = _digits(scale)
+    return [{"x": round(x, d), "y": round(y, d), "z": round(z, d)}
+            for x, y, z in (np.asarray(points, dtype=float).reshape(-1, 3) * scale).tolist()]
+
+
 def _v(p, scale) -> dict:
     """A point in the machine unit as a foxglove.Vector3 in metres, to :data:`_PRECISION`."""
-    digits = int(math.ceil(-math.log10(_PRECISION * scale)))
-    return {k: round(float(p[i]) * scale, digits) for i, k in enumerate("xyz")}
+    return _vs(p, scale)[0]
+
+
+@functools.lru_cache(maxsize=None)
+def _rgba_of(colour: tuple) -> tuple:
+    return tuple(zip("rgba", (round(float(c), 4) for c in (*colour, 1.0)[:4])))
 
 
 def _rgba(colour) -> dict:
     """An RGB or RGBA tuple as a foxglove.Color (opaque where no alpha is given)."""
-    return dict(zip("rgba", (round(float(c), 4) for c in (*colour, 1.0)[:4])))
+    return dict(_rgba_of(tuple(float(c) for c in colour)))
 
 
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -154,7 +172,7 @@ def entity(stamp: dict, ident: str, frame: str = "base", locked: bool = False, *
 
 def line(points, colour, thickness, scale, loop=False, colours=None) -> dict:
     return {"type": 1 if loop else 0, "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": _IDENTITY},
-            "thickness": thickness, "scale_invariant": True, "points": [_v(p, scale) for p in points],
+            "thickness": thickness, "scale_invariant": True, "points": _vs(points, scale),
             "color": _rgba(colour), "colors": [_rgba(c) for c in colours] if colours is not None else [],
             "indices": []}
 
