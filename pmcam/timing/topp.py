@@ -12,6 +12,8 @@ toppra fails quietly (it returns None); :func:`toppra_failure` turns that into o
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..errors import RefusedError
@@ -21,6 +23,16 @@ from ..machine import ACTUATOR_NAMES, Machine
 UNBOUNDED = 1e12
 #: Index of the feed among the binding limits (0..6 velocity, 7..13 acceleration).
 FEED_LIMIT = 14
+
+
+@functools.lru_cache(maxsize=64)
+def _acceleration_constraint(amax: tuple):
+    """toppra's acceleration constraint for the 7 actuators' limits amax and the unbounded
+    eighth DOF. It holds only the limits (the path comes with each use), and building one
+    formats every limit into a description (about 1 ms), so one serves every call."""
+    import toppra.constraint as constraint
+    return constraint.JointAccelerationConstraint(
+        np.vstack([np.column_stack([-np.array(amax), np.array(amax)]), [[-UNBOUNDED, UNBOUNDED]]]))
 
 
 def toppra(path, s0, feed, vmax, amax, cap=None, compute=True):
@@ -44,9 +56,8 @@ def toppra(path, s0, feed, vmax, amax, cap=None, compute=True):
         lim[:7, 0], lim[:7, 1] = -vlim[i], vlim[i]
         lim[7, 1] = feed_limit[max(i, 1)]
         return lim
-    alim = np.vstack([np.column_stack([-amax, amax]), [[-UNBOUNDED, UNBOUNDED]]])
     instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(velocity_limits),
-                            constraint.JointAccelerationConstraint(alim)], path, gridpoints=s0,
+                            _acceleration_constraint(tuple(np.asarray(amax, dtype=float).tolist()))], path, gridpoints=s0,
                            parametrizer="ParametrizeConstAccel")
     if not compute:
         return instance, None
