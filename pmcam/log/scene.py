@@ -128,6 +128,18 @@ def _rgba(colour) -> dict:
     return dict(_rgba_of(tuple(float(c) for c in colour)))
 
 
+def _rgbas(colours) -> list[dict]:
+    """:func:`_rgba` of each colour, each distinct colour converted once."""
+    seen = {}
+    out = []
+    for c in colours:
+        key = tuple(c)
+        if key not in seen:
+            seen[key] = _rgba(c)
+        out.append(seen[key])
+    return out
+
+
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 
 
@@ -173,7 +185,7 @@ def entity(stamp: dict, ident: str, frame: str = "base", locked: bool = False, *
 def line(points, colour, thickness, scale, loop=False, colours=None) -> dict:
     return {"type": 1 if loop else 0, "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": _IDENTITY},
             "thickness": thickness, "scale_invariant": True, "points": _vs(points, scale),
-            "color": _rgba(colour), "colors": [_rgba(c) for c in colours] if colours is not None else [],
+            "color": _rgba(colour), "colors": _rgbas(colours) if colours is not None else [],
             "indices": []}
 
 
