@@ -128,8 +128,8 @@ def singular_crossings(s: np.ndarray, segments: list[SegmentKnots]) -> list[tupl
 
 
 def compare_baselines(space: StateSpace, settings: ResolutionSettings, segments: list[SegmentKnots]) -> dict:
-    """Metrics of the chosen solution, the per-pose greedy best and the best single fixed
-    alpha, all on the same knots: min and mean dexterity, max |d alpha / ds| (deg per
+    """Metrics of the chosen solution (its curve at the knots, not the B-spline's control
+    points), the per-pose greedy best and the best single fixed alpha, all on the same knots: min and mean dexterity, max |d alpha / ds| (deg per
     length unit) and the travel of L6 and L7. Infeasible knots count as dexterity 0.
     The fixed alpha is one of the settings' grid, which every segment's (finer) grid holds."""
     m = len(space.alphas)
@@ -150,7 +150,7 @@ def compare_baselines(space: StateSpace, settings: ResolutionSettings, segments:
         column = fixed_index * (len(seg.alphas) // m)
         choices["fixed_alpha"].append((seg, np.full(k, space.alphas[fixed_index]),
                                        summary.taus[summary.tau_at_alpha[:, column]]))
-        choices["chosen"].append((seg, seg.alpha, seg.tau))
+        choices["chosen"].append((seg, *seg.curves(seg.s)))
     out = {name: _metrics(space, settings, parts) for name, parts in choices.items()}
     out["fixed_alpha"]["alpha_deg"] = float(np.degrees(space.alphas[fixed_index]))
     return out

@@ -105,6 +105,23 @@ def test_optimum_beats_both_baselines(resolutions, name):
             assert c["chosen"]["objective"] >= other["objective"] - 1e-9
 
 
+
+@pytest.mark.parametrize("name", ["helix_5axis.csv", "rapids_5axis.csv", "crossing_5axis.csv"])
+def test_the_chosen_metrics_are_the_curves(resolutions, name):
+    """The report measures the chosen alpha(s) itself at the knots, not the B-spline's
+    control points: its largest |d alpha / ds| between knots is a chord's slope, so (mean
+    value theorem) at most the curve's largest derivative, sampled densely here."""
+    from scipy.interpolate import BSpline
+    from pmcam.resolve.smooth import clamped_knot_vector
+    r = resolutions[name]
+    rate = 0.0
+    for seg in r.segments:
+        if len(seg.s) >= 4:
+            s = np.linspace(seg.s[0], seg.s[-1], 200 * len(seg.s))
+            rate = max(rate, float(np.abs(BSpline(clamped_knot_vector(seg.s), seg.alpha, 3).derivative()(s)).max()))
+    reported = r.comparison["chosen"]["max_dalpha_ds_deg"]
+    assert 0.9 * np.degrees(rate) <= reported <= np.degrees(rate) * (1 + 1e-6)
+
 # The helix winds 400 deg: greedy's minimum there needs a branch jump that no continuous
 # choice can make; the planner keeps 85 % of it with the C2 B-spline between knots.
 # The rapids' first arc keeps the rest configuration's working mode (greedy too): 0.146
