@@ -10,7 +10,8 @@ the working mode included, so a move never leaves the rest configuration's mode.
 edge is valid where the states interpolated along it (positions and tilt and torsion
 linearly, phi and alpha the short way round, as OMPL interpolates) at most
 ``MOTION_STEP_R * r`` apart (rotations weighted by the platform radius r) are all valid:
-one batch of constraint evaluations per edge. OMPL's RRT-Connect finds a path, its
+one batch of constraint evaluations per edge. Where the straight edge from start to goal
+is valid it is the path; else OMPL's RRT-Connect finds one, its
 simplifier shortens and smooths it (``simplifyMax``: to completion, not for a time), and
 the path is timed on points between its corners. OMPL's generator is seeded afresh before every move, so the same move is planned
 the same way whatever was planned before it in the process (a batch, a test run).
@@ -169,12 +170,17 @@ def plan_configurations(machine: Machine, start: np.ndarray, goal: np.ndarray, k
     within PLAN_SECONDS."""
     space = _Space(machine, start, goal, keep)
     try:
-        if not space.setup.solve(PLAN_SECONDS) or not space.setup.haveExactSolutionPath():
+        if space.valid_edge(start, goal):
+            # the straight edge is the shortest path there is: what the simplifier makes of
+            # any path the planner finds where it is valid (no search needed)
+            corners = np.array([start, goal])
+        elif not space.setup.solve(PLAN_SECONDS) or not space.setup.haveExactSolutionPath():
             return None
-        path = space.setup.getSolutionPath()
-        # reduce vertices, shortcut, collapse, smooth: to completion, not for a time
-        space.setup.getPathSimplifier().simplifyMax(path)
-        corners = np.array([space.config(path.getState(i)) for i in range(path.getStateCount())])
+        else:
+            path = space.setup.getSolutionPath()
+            # reduce vertices, shortcut, collapse, smooth: to completion, not for a time
+            space.setup.getPathSimplifier().simplifyMax(path)
+            corners = np.array([space.config(path.getState(i)) for i in range(path.getStateCount())])
     finally:
         space.close()
     corners[0], corners[-1] = start, goal

@@ -269,3 +269,29 @@ def test_an_ompl_move_goes_around_what_the_straight_move_crosses(seed):
     assert timed is not None
     np.testing.assert_allclose(timed.samples.position[[0, -1]], [qa, qb], atol=1e-9)
     assert check_move(seed, timed.samples, a, b, 1) == (True, None, None)
+
+
+def test_ompl_searches_where_the_straight_configuration_edge_fails(seed):
+    """At tilt 40 (azimuth 0, torsion -45) the centre limb is feasible on an arc of about
+    214 deg. Between two angles near its ends the straight edge in configuration space
+    turns alpha the short way, across the infeasible gap: RRT-Connect then searches, and
+    its path turns alpha the long way round, every state on it (MOTION_STEP_R apart) valid."""
+    from pmcam.constraints import evaluate_constraints
+    from pmcam.timing.planner import _Space, configuration, plan_configurations, poses_of
+    pose = np.array([0.0, 0.0, 2.0, 0.0, np.radians(40.0), np.radians(-45.0)])
+    alphas = np.radians(np.arange(-180.0, 180.0, 1.0))
+    feasible = evaluate_constraints(seed, pose[None], alphas).feasible[0]
+    arc = np.flatnonzero(feasible)
+    assert np.all(np.diff(arc) == 1) and 200 <= arc.size <= 230          # one arc, gap < 180 deg
+    start, goal = configuration(pose, alphas[arc[0] + 5]), configuration(pose, alphas[arc[-1] - 5])
+    space = _Space(seed, start, goal)
+    assert not space.valid_edge(start, goal)
+    space.close()
+    configs = plan_configurations(seed, start, goal)
+    assert configs is not None
+    np.testing.assert_allclose(configs[[0, -1]], [start, goal], atol=1e-12)
+    turned = np.sum(np.diff(np.unwrap(configs[:, 6])))
+    assert abs(turned) > np.pi                                          # the long way round
+    dense = np.concatenate([space.dense(a, b) for a, b in zip(configs[:-1], configs[1:])])
+    poses, al = poses_of(dense)
+    assert evaluate_constraints(seed, poses, al[:, None]).feasible.all()
