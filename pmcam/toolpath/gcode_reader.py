@@ -57,6 +57,25 @@ class _State:
     unknown_start: list = field(default_factory=list)
 
 
+@dataclass
+class _LineWords:
+    """What the words of one ISO line ask for (file units): the target, an arc's centre
+    (I, J, K) or radius, a tool vector and the column of its first word, the motion G
+    word, and whether the line moves, names an arc, switches tool vectors on or is a
+    reference move (G28, G30, G53)."""
+    target: list
+    centre: list = field(default_factory=lambda: [None] * 3)
+    radius: float | None = None
+    vector: list | None = None
+    vector_col: int | None = None
+    motion: str | None = None
+    moved: bool = False
+    arc_words: bool = False
+    switched_on: bool = False
+    reference: bool = False
+    ijk: dict = field(default_factory=dict)
+
+
 class _Reader:
     """Interprets one G-code line after another into rows (module docstring)."""
 
@@ -227,113 +246,125 @@ class _Reader:
             self.fail(lineno, tok.col, f"M{tok.text} is not understood by pmcam")
 
     def iso_line(self, lineno, toks):
+        """An ISO line: its words read (:meth:`iso_word`), then what they ask for done."""
         st = self.state
-        target = list(st.position)
-        centre, radius, vector, vector_col = [None] * 3, None, None, None
-        motion_given, moved, arc_words, switched_on, reference = None, False, False, False, False
-        ijk = {}
+        w = _LineWords(list(st.position))
         for t in toks:
-            name = t.name
-            if t.kind == "ident" or (t.kind == "word" and len(name) > 1):
-                self.keyword(lineno, t)
-            elif t.kind == "assign":
-                if name in ("A3", "B3", "C3"):
-                    self.vector_dialect(lineno, t.col, "sinumerik", name)
-                    if st.vector_mode != "sinumerik":
-                        self.fail(lineno, t.col, f"{name}= (a tool vector) needs TRAORI on")
-                    vector = vector or [0.0, 0.0, 0.0]
-                    vector_col = vector_col or t.col
-                    vector["ABC".index(name[0])] = word_value(self.source, lineno, t)
-                elif name in ("X", "Y", "Z"):
-                    self.coordinate(lineno, t, "XYZ".index(name), target, st.incremental)
-                    moved = True
-                elif name == "F":
-                    self.set_feed(lineno, t)
-                elif name in ("CR", "AR"):
-                    if name == "AR":
-                        self.fail(lineno, t.col, "AR= (an arc by its angle) is not understood by pmcam")
-                    radius, arc_words = word_value(self.source, lineno, t), True
-                else:
-                    self.fail(lineno, t.col, f"{name}={t.text} (a variable or an address pmcam does not know) "
-                                             "is not understood by pmcam")
-            elif name == "G":
-                code = word_code(t.text)
-                if code in ("0", "1", "2", "3"):
-                    motion_given = code
-                elif code in ("17", "18", "19"):
-                    st.plane = code
-                elif code in UNITS_G:
-                    self.set_units(lineno, t.col, UNITS_G[code])
-                elif code == "94":
-                    pass                                  # feed per minute, as pmcam reads F
-                elif code == "90":
-                    st.incremental = False
-                elif code == "91":
-                    st.incremental = True
-                elif code == "43.5":
-                    self.vector_dialect(lineno, t.col, "fanuc", "G43.5")
-                    st.vector_mode, switched_on = "fanuc", True
-                elif code == "49":
-                    st.vector_mode = None
-                elif code in REFUSED_G or (code.split(".")[0].isdigit() and 73 <= int(code.split(".")[0]) <= 89
-                                            and code != "80"):
-                    what = REFUSED_G.get(code, "a canned cycle")
-                    self.fail(lineno, t.col, f"G{t.text} ({what}) is not understood by pmcam")
-                elif code in SKIP_G:
-                    self.skip(lineno, f"G{code}")
-                    reference = reference or code in ("28", "30", "53")
-                else:
-                    self.fail(lineno, t.col, f"G{t.text} is not understood by pmcam")
-            elif name == "M":
-                self.m_word(lineno, t)
-            elif name == "N" or name == "O":
-                pass
-            elif name in ("X", "Y", "Z"):
-                self.coordinate(lineno, t, "XYZ".index(name), target, st.incremental)
-                moved = True
-            elif name in ("I", "J", "K"):
-                ijk[name] = t
-            elif name == "R":
-                radius, arc_words = word_value(self.source, lineno, t), True
-            elif name == "F":
-                self.set_feed(lineno, t)
-            elif name == "L":
-                self.fail(lineno, t.col, f"L{t.text} (a subprogram call) is not understood by pmcam")
-            elif name in ROTARY:
-                self.rotary(lineno, t)
-            elif name in SKIP_WORDS:
-                self.skip(lineno, name)
-            elif name == "P" or name == "Q":
-                self.fail(lineno, t.col, f"{name}{t.text} (a cycle or subprogram parameter) is not understood by pmcam")
-            else:
-                self.fail(lineno, t.col, f"{name}{t.text} is not understood by pmcam")
-        if motion_given is not None:
-            st.motion = motion_given
+            self.iso_word(lineno, t, w)
+        if w.motion is not None:
+            st.motion = w.motion
         arc = st.motion in ("2", "3")
-        if ijk:
-            first_col = min(t.col for t in ijk.values())
+        if w.ijk:
+            first_col = min(t.col for t in w.ijk.values())
             if st.vector_mode == "fanuc" and not arc:
-                vector = [word_value(self.source, lineno, ijk[n]) if n in ijk else 0.0 for n in "IJK"]
-                vector_col = first_col
+                w.vector = [word_value(self.source, lineno, w.ijk[n]) if n in w.ijk else 0.0 for n in "IJK"]
+                w.vector_col = first_col
             elif arc:
                 if st.vector_mode == "fanuc":
                     self.fail(lineno, first_col, "an arc under G43.5, where I, J, K are the tool vector: give R")
-                for n, tok in ijk.items():
-                    centre["IJK".index(n)] = word_value(self.source, lineno, tok)
-                arc_words = True
+                for n, tok in w.ijk.items():
+                    w.centre["IJK".index(n)] = word_value(self.source, lineno, tok)
+                w.arc_words = True
             else:
                 self.fail(lineno, first_col, "I, J, K outside an arc (G2/G3) and without G43.5 are not understood")
-        if vector is not None:
-            self.set_axis(lineno, vector_col, vector)
-            moved = moved or not switched_on          # (G43.5's own I J K set the first vector)
-        if arc_words and not arc:
+        if w.vector is not None:
+            self.set_axis(lineno, w.vector_col, w.vector)
+            w.moved = w.moved or not w.switched_on        # (G43.5's own I J K set the first vector)
+        if w.arc_words and not arc:
             self.fail(lineno, toks[0].col, "an arc centre or radius without G2 or G3")
-        if not moved or reference:          # (G28/G30's words are a via point, G53's machine coordinates)
+        if not w.moved or w.reference:      # (G28/G30's words are a via point, G53's machine coordinates)
             return
         if arc:
-            self.arc_to(lineno, toks[0].col, target, centre, radius)
+            self.arc_to(lineno, toks[0].col, w.target, w.centre, w.radius)
         else:
-            self.move_to(lineno, toks[0].col, target, st.motion == "0")
+            self.move_to(lineno, toks[0].col, w.target, st.motion == "0")
+
+    def iso_word(self, lineno, t: Token, w: "_LineWords"):
+        """One word of an ISO line, into the line's words ``w`` (or the modal state)."""
+        st, name = self.state, t.name
+        if t.kind == "ident" or (t.kind == "word" and len(name) > 1):
+            self.keyword(lineno, t)
+        elif t.kind == "assign":
+            self.assign_word(lineno, t, w)
+        elif name == "G":
+            self.g_word(lineno, t, w)
+        elif name == "M":
+            self.m_word(lineno, t)
+        elif name == "N" or name == "O":
+            pass
+        elif name in ("X", "Y", "Z"):
+            self.coordinate(lineno, t, "XYZ".index(name), w.target, st.incremental)
+            w.moved = True
+        elif name in ("I", "J", "K"):
+            w.ijk[name] = t
+        elif name == "R":
+            w.radius, w.arc_words = word_value(self.source, lineno, t), True
+        elif name == "F":
+            self.set_feed(lineno, t)
+        elif name == "L":
+            self.fail(lineno, t.col, f"L{t.text} (a subprogram call) is not understood by pmcam")
+        elif name in ROTARY:
+            self.rotary(lineno, t)
+        elif name in SKIP_WORDS:
+            self.skip(lineno, name)
+        elif name == "P" or name == "Q":
+            self.fail(lineno, t.col, f"{name}{t.text} (a cycle or subprogram parameter) is not understood by pmcam")
+        else:
+            self.fail(lineno, t.col, f"{name}{t.text} is not understood by pmcam")
+
+    def assign_word(self, lineno, t: Token, w: "_LineWords"):
+        """A Sinumerik ``NAME=value`` word."""
+        st, name = self.state, t.name
+        if name in ("A3", "B3", "C3"):
+            self.vector_dialect(lineno, t.col, "sinumerik", name)
+            if st.vector_mode != "sinumerik":
+                self.fail(lineno, t.col, f"{name}= (a tool vector) needs TRAORI on")
+            w.vector = w.vector or [0.0, 0.0, 0.0]
+            w.vector_col = w.vector_col or t.col
+            w.vector["ABC".index(name[0])] = word_value(self.source, lineno, t)
+        elif name in ("X", "Y", "Z"):
+            self.coordinate(lineno, t, "XYZ".index(name), w.target, st.incremental)
+            w.moved = True
+        elif name == "F":
+            self.set_feed(lineno, t)
+        elif name in ("CR", "AR"):
+            if name == "AR":
+                self.fail(lineno, t.col, "AR= (an arc by its angle) is not understood by pmcam")
+            w.radius, w.arc_words = word_value(self.source, lineno, t), True
+        else:
+            self.fail(lineno, t.col, f"{name}={t.text} (a variable or an address pmcam does not know) "
+                                     "is not understood by pmcam")
+
+    def g_word(self, lineno, t: Token, w: "_LineWords"):
+        """A G word: motion (kept for the line), plane, units, distance mode, tool vectors;
+        refused or skipped where pmcam does not follow it."""
+        st, code = self.state, word_code(t.text)
+        if code in ("0", "1", "2", "3"):
+            w.motion = code
+        elif code in ("17", "18", "19"):
+            st.plane = code
+        elif code in UNITS_G:
+            self.set_units(lineno, t.col, UNITS_G[code])
+        elif code == "94":
+            pass                                  # feed per minute, as pmcam reads F
+        elif code == "90":
+            st.incremental = False
+        elif code == "91":
+            st.incremental = True
+        elif code == "43.5":
+            self.vector_dialect(lineno, t.col, "fanuc", "G43.5")
+            st.vector_mode, w.switched_on = "fanuc", True
+        elif code == "49":
+            st.vector_mode = None
+        elif code in REFUSED_G or (code.split(".")[0].isdigit() and 73 <= int(code.split(".")[0]) <= 89
+                                    and code != "80"):
+            what = REFUSED_G.get(code, "a canned cycle")
+            self.fail(lineno, t.col, f"G{t.text} ({what}) is not understood by pmcam")
+        elif code in SKIP_G:
+            self.skip(lineno, f"G{code}")
+            w.reference = w.reference or code in ("28", "30", "53")
+        else:
+            self.fail(lineno, t.col, f"G{t.text} is not understood by pmcam")
 
     def move_to(self, lineno, col, target, rapid):
         st = self.state
