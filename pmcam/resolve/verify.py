@@ -75,18 +75,32 @@ def sample_measures(machine, objective: str, poses, alpha) -> dict:
     return {name: column[:, 0] for name, column in zip(MEASURES, columns)}
 
 
-def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None) -> tuple[np.ndarray, SampleValues]:
+def failing_samples(space: StateSpace, lo: int, hi: int, alpha, tau, progress=None,
+                    previous: tuple | None = None) -> tuple[np.ndarray, SampleValues]:
     """Rows (relative to lo) of samples lo..hi-1 that fail at alpha and tau ((hi - lo,)),
-    and the samples' values there; ``progress(row)`` hears each chunk's end."""
+    and the samples' values there; ``progress(row)`` hears each chunk's end.
+    ``previous``: (alpha, tau, values) of an earlier check of the same samples, whose
+    values are taken where the state is exactly the same (a repair changes the DP's own
+    knots only around what it bisects)."""
     out = []
     values = SampleValues(lo, store.empty((hi - lo, 6)), {k: store.empty(hi - lo) for k in MEASURES})
     for a, b in store.chunks(lo, hi):
-        poses = space.path.sample_poses(a, b, tau[a - lo:b - lo])
-        measures = sample_measures(space.machine, space.objective, poses, alpha[a - lo:b - lo])
-        values.poses[a - lo:b - lo] = poses
-        for name, column in measures.items():
-            values.measures[name][a - lo:b - lo] = column
-        out.append(a - lo + np.flatnonzero(measures["worst"] < 0))
+        here = slice(a - lo, b - lo)
+        new = np.arange(b - a)
+        if previous is not None:
+            same = (previous[0][here] == alpha[here]) & (previous[1][here] == tau[here])
+            values.poses[here][same] = previous[2].poses[here][same]
+            for name in MEASURES:
+                values.measures[name][here][same] = previous[2].measures[name][here][same]
+            new = np.flatnonzero(~same)
+        if new.size:
+            rows = a - lo + new
+            poses = space.path.sample_poses(a, b, tau[here])[new]
+            measures = sample_measures(space.machine, space.objective, poses, alpha[rows])
+            values.poses[rows] = poses
+            for name, column in measures.items():
+                values.measures[name][rows] = column
+        out.append(a - lo + np.flatnonzero(values.measures["worst"][here] < 0))
         if progress:
             progress(b)
     return (np.concatenate(out) if out else np.zeros(0, dtype=int)), values
@@ -126,15 +140,17 @@ def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi
     s_segment = space.path.s[lo:hi]
     cache = GridCache()
     round_, probing, held = 0, 0, None
+    checked = {}                       # the last check of each kind of candidate: smoothed, the DP's own
     while True:
         candidates = []
-        for seg in solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside, quick=not final,
-                                 probes=probes):
+        for kind, seg in enumerate(solve_segment(space, settings, lo, hi, extra, alpha_ends, cache, outside,
+                                                 quick=not final, probes=probes)):
             if held is not None and candidates:
                 candidates.append(held)        # (the DP's own knots, checked in the round before)
                 break
             a_s, t_s = to_samples(space, seg)
-            bad, values = failing_samples(space, lo, hi, a_s, t_s, passing(passes))
+            bad, values = failing_samples(space, lo, hi, a_s, t_s, passing(passes), checked.get(kind))
+            checked[kind] = (a_s, t_s, values)
             passes += 1
             bad_mid = failing_midpoints(space, seg)
             candidates.append((bad.size + bad_mid.size, seg, a_s, t_s, bad, bad_mid, values))

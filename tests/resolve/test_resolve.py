@@ -343,3 +343,26 @@ def test_chunked_resolution_equals_unchunked(seed, name):
     assert chunked.comparison == whole.comparison
     assert [r.row for r in chunked.infeasible] == [r.row for r in whole.infeasible]
     assert chunked.singular_crossings == whole.singular_crossings
+
+
+def test_a_check_that_takes_an_earlier_one_where_states_repeat_equals_a_fresh_one(resolutions, seed):
+    """A repair changes the DP's own knots only around what it bisects; its check takes
+    the earlier check's values where a sample's state is exactly the same, and evaluates
+    the rest: the same failing rows and the same values, array for array, as a check of
+    every sample."""
+    from pmcam.resolve import StateSpace
+    from pmcam.resolve.verify import MEASURES, failing_samples
+    r = resolutions["helix_5axis.csv"]
+    space = StateSpace(seed, r.path, r.settings)
+    n = len(r.alpha)
+    alpha, tau = np.array(r.alpha), np.array(r.tau)
+    moved = alpha.copy()
+    moved[n // 3: n // 2] += 2.5                 # a stretch where the earlier state differs, some of it infeasible
+    earlier = failing_samples(space, 0, n, moved, tau)
+    fresh_bad, fresh = failing_samples(space, 0, n, alpha, tau)
+    bad, values = failing_samples(space, 0, n, alpha, tau, previous=(moved, tau, earlier[1]))
+    np.testing.assert_array_equal(bad, fresh_bad)
+    np.testing.assert_array_equal(values.poses, fresh.poses)
+    for name in MEASURES:
+        np.testing.assert_array_equal(values.measures[name], fresh.measures[name])
+    assert earlier[0].size > 0 and not np.array_equal(earlier[1].measures["dex"], fresh.measures["dex"])
