@@ -3,8 +3,9 @@ tool normal to the surface (tilted about 40 deg), zig-zag passes joined by one s
 chord each, one segment. Planned end to end by ``pmcam plan``: wall time, the cycle, and
 the jerk-limited cutting time against the velocity- and acceleration-limited optimum.
 
-Run by hand: ``python benchmarks/dome_raster.py [PASSES POINTS]`` (default 250 x 400 =
-100,000 poses). Target (issue 14): 100,000 poses planned in at most 15 s end to end, the
+Run by hand: ``python benchmarks/dome_raster.py [PASSES POINTS] [--saddle]`` (default
+250 x 400 = 100,000 poses; ``--saddle``: the same raster over a saddle, whose choice
+fails between knots at first and is repaired). Target (issue 14): 100,000 poses planned in at most 15 s end to end, the
 jerk-limited time within 5 % of the optimum, the tolerance held at every corner.
 
 It also prints what stopping costs at the least: each pass is a rest-to-rest move along
@@ -45,10 +46,31 @@ def dome_raster(passes: int = 250, points: int = 400) -> np.ndarray:
     return np.vstack(rows)
 
 
-def write(path: Path, passes: int, points: int, feed: float = 30.0):
-    rows = dome_raster(passes, points)
+#: The saddle (a second surface of the kind, ``--saddle``): z = SADDLE_Z + SADDLE_K (x^2 - y^2)
+#: over |x|, |y| <= SADDLE_HALF, the tool's normal tilted SADDLE_TILT deg further about y.
+SADDLE_Z, SADDLE_K, SADDLE_HALF, SADDLE_TILT = 2.0, 0.8, 0.06, 40.0
+
+
+def saddle_raster(passes: int = 250, points: int = 400) -> np.ndarray:
+    """(passes * points, 6) rows x, y, z, i, j, k: pass p along x at y = -SADDLE_HALF + p
+    step, forward on even passes and back on odd ones; the tool axis is the surface normal
+    turned SADDLE_TILT deg about y (so that the raster fits seed)."""
+    xs = np.linspace(-SADDLE_HALF, SADDLE_HALF, points)
+    c, s = np.cos(np.radians(SADDLE_TILT)), np.sin(np.radians(SADDLE_TILT))
+    rows = []
+    for p, y in enumerate(np.linspace(-SADDLE_HALF, SADDLE_HALF, passes)):
+        x = xs if p % 2 == 0 else xs[::-1]
+        n = np.column_stack([-2 * SADDLE_K * x, np.full(points, 2 * SADDLE_K * y), np.ones(points)])
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        n = np.column_stack([c * n[:, 0] + s * n[:, 2], n[:, 1], c * n[:, 2] - s * n[:, 0]])
+        rows.append(np.column_stack([x, np.full(points, y), SADDLE_Z + SADDLE_K * (x ** 2 - y ** 2), n]))
+    return np.vstack(rows)
+
+
+def write(path: Path, passes: int, points: int, feed: float = 30.0, surface: str = "dome"):
+    rows = (saddle_raster if surface == "saddle" else dome_raster)(passes, points)
     with open(path, "w") as f:
-        f.write(f"# dome raster, {passes} passes of {points} points, tool normal to the surface\n")
+        f.write(f"# {surface} raster, {passes} passes of {points} points, tool normal to the surface\n")
         f.write("x,y,z,i,j,k,feed\n")
         np.savetxt(f, np.column_stack([rows, np.full(len(rows), feed)]), fmt="%.9f", delimiter=",")
 
@@ -93,10 +115,12 @@ def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, f
 
 
 def main():
-    passes, points = (int(a) for a in sys.argv[1:3]) if len(sys.argv) > 2 else (250, 400)
+    args = [a for a in sys.argv[1:] if a != "--saddle"]
+    surface = "saddle" if "--saddle" in sys.argv[1:] else "dome"
+    passes, points = (int(a) for a in args[:2]) if len(args) > 1 else (250, 400)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "dome.csv"
-        write(path, passes, points)
+        write(path, passes, points, surface=surface)
         t0 = time.perf_counter()
         run = subprocess.run(["pmcam", "-q", "plan", str(path), "-o", str(Path(tmp) / "dome.mcap"),
                               "--json", str(Path(tmp) / "dome.json")], capture_output=True, text=True)
@@ -106,7 +130,7 @@ def main():
             return
         timing = json.loads((Path(tmp) / "dome.json").read_text())["timing"]
         least_jerk, least_va = stopping_cost(path, points)
-    print(f"dome raster, {passes} x {points} = {passes * points} poses: {wall:.1f} s end to end")
+    print(f"{surface} raster, {passes} x {points} = {passes * points} poses: {wall:.1f} s end to end")
     print(json.dumps({k: v for k, v in timing.items() if not isinstance(v, (list, dict))}, indent=1))
     print(f"stopping at every pass end costs at least +{100 * (least_jerk / least_va - 1):.1f} % "
           f"({least_jerk:.2f} s jerk-limited against {least_va:.2f} s)")
