@@ -28,11 +28,10 @@ seconds and the path parameter s; k gridpoints, N samples.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .. import store
+from .sampling import stretched_clock
 
 #: Bisection steps for the window and the time step (share of the window) of the check.
 WINDOW_STEPS, CHECK_SHARE = 24, 0.125
@@ -119,12 +118,8 @@ def filtered_samples(profile: Profile, window: float, rate: float):
     whole number of samples, in :mod:`pmcam.store` arrays a chunk at a time. Ends
     exactly at rest."""
     total = profile.duration + window
-    steps = max(1, int(math.ceil(total * rate - 1e-9)))
-    c = steps / rate / total                                # the stretch
-    count = steps + 1
-    t, s, sd, sdd = (store.empty(count) for _ in range(4))
-    for a, b in store.chunks(0, count):
-        t[a:b] = np.arange(a, b) / rate
+    c, t, s, sd, sdd = stretched_clock(total, rate)
+    for a, b in store.chunks(0, len(t)):
         sa, sda, sdda = filtered(profile, window, np.minimum(t[a:b] / c, total))
         s[a:b], sd[a:b], sdd[a:b] = sa, sda / c, sdda / c ** 2
     s[-1], sd[-1], sdd[-1] = profile.s0[-1], 0.0, 0.0

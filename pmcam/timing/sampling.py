@@ -56,6 +56,18 @@ class _Profile:
         return half * np.sum(self.weights / np.sqrt(xq), axis=1)
 
 
+def stretched_clock(total: float, rate: float):
+    """A profile of ``total`` seconds sampled at ``rate``, stretched by c (>= 1, the least)
+    to end on a sample: c, the sample times t (count,) and s, s_dot, s_ddot (count,) to
+    fill, in :mod:`pmcam.store` arrays."""
+    steps = max(1, int(math.ceil(total * rate - 1e-9)))
+    count = steps + 1
+    t, s, sd, sdd = (store.empty(count) for _ in range(4))
+    for a, b in store.chunks(0, count):
+        t[a:b] = np.arange(a, b) / rate
+    return steps / rate / total, t, s, sd, sdd
+
+
 def profile_samples(s0, x, d, rate, longest=math.inf):
     """Sample the profile x = s_dot^2 on s0 (slopes d = dx/ds) at ``rate`` (module
     docstring). Returns t, s, s_dot, s_ddot at the samples; raises Degenerate for a
@@ -71,12 +83,9 @@ def profile_samples(s0, x, d, rate, longest=math.inf):
     total = t_f[-1] + t_b
     if total > longest:
         raise Degenerate(total)
-    steps = max(1, int(math.ceil(total * rate - 1e-9)))
-    c = steps / rate / total                               # the stretch
-    count = steps + 1
-    t, s, sd, sdd = (store.empty(count) for _ in range(4))
+    c, t, s, sd, sdd = stretched_clock(total, rate)
+    count = len(t)
     for a, b in store.chunks(0, count):
-        t[a:b] = np.arange(a, b) / rate
         tu = np.minimum(t[a:b] / c, total)                 # unstretched times
         sa, sda, sdda = np.empty(b - a), np.empty(b - a), np.empty(b - a)
         first, last = tu <= t_a, tu >= t_f[-1]
