@@ -27,53 +27,18 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
 
 from ..errors import ToolpathError
 from ..machine import Machine
 from .arcs import PLANES, arc_points, radius_centre
 from .gcode_words import (END_M, PROGRAM, REFUSED_G, REFUSED_IDENTS, REFUSED_M, REFUSED_START, ROTARY, SKIP_G,
-                          SKIP_IDENTS, SKIP_LINE, SKIP_M, SKIP_WORDS, UNITS_G, Token, tokens, word_code, word_value)
+                          SKIP_IDENTS, SKIP_LINE, SKIP_M, SKIP_WORDS, UNITS_G, LineWords, ModalState, Token, tokens,
+                          word_code, word_value)
 from .model import Toolpath, unit_scale
 from .rows import Rows, converted, stacked, usable_feed
 
 #: G-code dialects (``--format``); "gcode" reads any of them.
 DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "iso")
-
-
-@dataclass
-class _State:
-    """The modal state of a G-code program as it is read (file units)."""
-    axis: tuple
-    position: list = field(default_factory=lambda: [math.nan] * 3)
-    motion: str = "1"                     # "0", "1", "2", "3"
-    plane: str = "17"
-    incremental: bool = False
-    feed: float = math.nan
-    units: str | None = None
-    vector_mode: str | None = None        # the dialect whose tool vectors are on, or None
-    moved: bool = False
-    skipped: dict = field(default_factory=dict)
-    unknown_start: list = field(default_factory=list)
-
-
-@dataclass
-class _LineWords:
-    """What the words of one ISO line ask for (file units): the target, an arc's centre
-    (I, J, K) or radius, a tool vector and the column of its first word, the motion G
-    word, and whether the line moves, names an arc, switches tool vectors on or is a
-    reference move (G28, G30, G53)."""
-    target: list
-    centre: list = field(default_factory=lambda: [None] * 3)
-    radius: float | None = None
-    vector: list | None = None
-    vector_col: int | None = None
-    motion: str | None = None
-    moved: bool = False
-    arc_words: bool = False
-    switched_on: bool = False
-    reference: bool = False
-    ijk: dict = field(default_factory=dict)
 
 
 class _Reader:
@@ -85,7 +50,7 @@ class _Reader:
         norm = math.sqrt(sum(float(c) ** 2 for c in tool_axis))
         if not norm > 1e-12:
             raise ToolpathError(source, None, None, f"zero tool axis {tuple(tool_axis)}")
-        self.state = _State(axis=tuple(float(c) / norm for c in tool_axis))
+        self.state = ModalState(axis=tuple(float(c) / norm for c in tool_axis))
         self.columns = rows.columns(["x", "y", "z", "i", "j", "k", "feed", "rapid", "lines"], {"rapid": "b", "lines": "q"})
         self.units, self.machine = units, machine
         self.tolerance = tolerance
@@ -248,7 +213,7 @@ class _Reader:
     def iso_line(self, lineno, toks):
         """An ISO line: its words read (:meth:`iso_word`), then what they ask for done."""
         st = self.state
-        w = _LineWords(list(st.position))
+        w = LineWords(list(st.position))
         for t in toks:
             self.iso_word(lineno, t, w)
         if w.motion is not None:
@@ -279,7 +244,7 @@ class _Reader:
         else:
             self.move_to(lineno, toks[0].col, w.target, st.motion == "0")
 
-    def iso_word(self, lineno, t: Token, w: "_LineWords"):
+    def iso_word(self, lineno, t: Token, w: "LineWords"):
         """One word of an ISO line, into the line's words ``w`` (or the modal state)."""
         st, name = self.state, t.name
         if t.kind == "ident" or (t.kind == "word" and len(name) > 1):
@@ -312,7 +277,7 @@ class _Reader:
         else:
             self.fail(lineno, t.col, f"{name}{t.text} is not understood by pmcam")
 
-    def assign_word(self, lineno, t: Token, w: "_LineWords"):
+    def assign_word(self, lineno, t: Token, w: "LineWords"):
         """A Sinumerik ``NAME=value`` word."""
         st, name = self.state, t.name
         if name in ("A3", "B3", "C3"):
@@ -335,7 +300,7 @@ class _Reader:
             self.fail(lineno, t.col, f"{name}={t.text} (a variable or an address pmcam does not know) "
                                      "is not understood by pmcam")
 
-    def g_word(self, lineno, t: Token, w: "_LineWords"):
+    def g_word(self, lineno, t: Token, w: "LineWords"):
         """A G word: motion (kept for the line), plane, units, distance mode, tool vectors;
         refused or skipped where pmcam does not follow it."""
         st, code = self.state, word_code(t.text)

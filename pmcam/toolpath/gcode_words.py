@@ -1,12 +1,14 @@
 """The words of ISO G-code as pmcam's reader (:mod:`pmcam.toolpath.gcode_reader`)
 takes them: the tokenizer of one line, and the tables of the words it understands,
 skips (they are no moves along the toolpath) and refuses (cycles, macros, subprograms,
-variables, cutter compensation, rotary-axis positions), for every dialect."""
+variables, cutter compensation, rotary-axis positions), for every dialect; and the
+records the reader fills from them: the program's modal state and one line's words."""
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from ..errors import ToolpathError
 from .rows import usable
@@ -134,3 +136,38 @@ def word_value(source, lineno, tok: Token) -> float:
     if problem:
         raise ToolpathError(source, lineno, tok.col, f"{tok.name}{tok.text} {problem}")
     return value
+
+
+@dataclass
+class ModalState:
+    """The modal state of a G-code program as it is read (file units)."""
+    axis: tuple
+    position: list = field(default_factory=lambda: [math.nan] * 3)
+    motion: str = "1"                     # "0", "1", "2", "3"
+    plane: str = "17"
+    incremental: bool = False
+    feed: float = math.nan
+    units: str | None = None
+    vector_mode: str | None = None        # the dialect whose tool vectors are on, or None
+    moved: bool = False
+    skipped: dict = field(default_factory=dict)
+    unknown_start: list = field(default_factory=list)
+
+
+@dataclass
+class LineWords:
+    """What the words of one ISO line ask for (file units): the target, an arc's centre
+    (I, J, K) or radius, a tool vector and the column of its first word, the motion G
+    word, and whether the line moves, names an arc, switches tool vectors on or is a
+    reference move (G28, G30, G53)."""
+    target: list
+    centre: list = field(default_factory=lambda: [None] * 3)
+    radius: float | None = None
+    vector: list | None = None
+    vector_col: int | None = None
+    motion: str | None = None
+    moved: bool = False
+    arc_words: bool = False
+    switched_on: bool = False
+    reference: bool = False
+    ijk: dict = field(default_factory=dict)
