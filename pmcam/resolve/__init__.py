@@ -51,8 +51,9 @@ from .verify import MEASURES, resolve_segment, sample_measures
 __all__ = ["resolve", "resolve_poses", "ResolutionSettings", "Resolution", "RowReport", "SegmentKnots", "PathPoses",
            "StateSpace", "search_rows", "evaluate_states", "bracket", "OBJECTIVES"]
 
-#: Shares of the progress of :func:`resolve`: the segments' passes, then the last pass.
-SEGMENT_SHARE = 0.85
+#: Shares of the progress of :func:`resolve`: the segments' passes, then the last pass
+#: over every sample (up to SAMPLES_SHARE), then the search of the rows that fail.
+SEGMENT_SHARE, SAMPLES_SHARE = 0.85, 0.95
 #: A finer level's window reaches this many platform radii r of path beyond what failed.
 WINDOW_MARGIN = 0.5
 
@@ -81,7 +82,7 @@ def _per_sample(machine: Machine, path: PathPoses, objective: str, alpha, tau, k
             for name, column in sample_measures(machine, objective, poses[fresh], alpha[fresh]).items():
                 per_sample[name][fresh] = column
         actuators[a:b] = inverse_kinematics(machine.geometry, poses[a:b], alpha[a:b, None]).actuators[:, 0]
-        hear(SEGMENT_SHARE + (1 - SEGMENT_SHARE) * b / n)
+        hear(SEGMENT_SHARE + (SAMPLES_SHARE - SEGMENT_SHARE) * b / n)
     failing = np.concatenate([a + np.flatnonzero(per_sample["worst"][a:b] < 0) for a, b in store.chunks(0, n)]
                              or [np.zeros(0, dtype=int)])
     return poses, actuators, per_sample, failing
@@ -252,8 +253,9 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     (positioning moves must join the configurations before and after them).
     ``progress(fraction)`` hears how far the work is, after each chunk of samples
     evaluated: a segment's k-th pass over its samples (k = 0, 1, ...; repairs pass
-    again, how often is not known ahead) covers the share 2^-(k+1) of it, and the last
-    pass over every sample the last 15 %."""
+    again, how often is not known ahead) covers the share 2^-(k+1) of it, the last
+    pass over every sample the next 10 %, and the search of the rows that fail (where
+    some do) the last 5 %."""
     settings = settings or ResolutionSettings()
     path = PathPoses(machine, toolpath)
     space = StateSpace(machine, path, settings)
@@ -283,9 +285,11 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
         settings=settings, alphas_grid=space.alphas, path=path, alpha=alpha, tau=tau, poses=poses,
         actuators=actuators, kappa_v=per_sample["kappa_v"], kappa_w=per_sample["kappa_w"],
         sigma_min_ja=per_sample["sigma_min_ja"], dex=per_sample["dex"], worst=per_sample["worst"],
-        segments=segments, infeasible=search_rows(space, failing, levels.finest()) if failing.size else [],
+        segments=segments, infeasible=search_rows(space, failing, levels.finest(), lambda f: hear(
+            SAMPLES_SHARE + (1 - SAMPLES_SHARE) * f)) if failing.size else [],
         singular_crossings=singular_crossings(path.s, segments), closed=[c for c in closed if "first_row" in c],
         finest_step_deg=min((c["finest_step_deg"] for c in closed), default=None))
+    hear(1.0)
     if compare:
         resolution.comparison = compare_baselines(space, settings, segments)
     return resolution

@@ -69,23 +69,32 @@ def feasible_rows(space: StateSpace, settings: ResolutionSettings, rows) -> np.n
     return found
 
 
-def search_rows(space: StateSpace, rows, finer: StateSpace | None = None) -> list[RowReport]:
+#: Share of :func:`search_rows`' progress for the search on the settings' grid (the
+#: finer grid's has 16 times the states on seed's defaults).
+FIRST_SEARCH_SHARE = 0.1
+
+
+def search_rows(space: StateSpace, rows, finer: StateSpace | None = None, progress=None) -> list[RowReport]:
     """Full-grid search at toolpath rows (0-based): is some state feasible, in which
     working modes, and which is best (highest dexterity if feasible in the machine's
     mode; else the best of the other mode, reported as violating ``working_mode`` alone;
     else the nearest to feasible)? Rows infeasible on ``space``'s grid are searched again
     on ``finer``'s, where given and they miss by less than NEAR_MISS (a band thinner than
-    a cell; a pose that misses by more is not one a finer grid finds)."""
-    out = _search(space, np.asarray(rows, dtype=int))
+    a cell; a pose that misses by more is not one a finer grid finds). ``progress(fraction)``
+    hears each block of rows searched."""
+    hear = progress or (lambda fraction: None)
+    out = _search(space, np.asarray(rows, dtype=int), lambda f: hear(FIRST_SEARCH_SHARE * f))
     if finer is not None and finer is not space:
         again = [r.row for r in out if not r.feasible and r.margin > -NEAR_MISS]
         if again:
-            better = {r.row: r for r in _search(finer, np.asarray(again, dtype=int))}
+            better = {r.row: r for r in _search(finer, np.asarray(again, dtype=int),
+                                                lambda f: hear(FIRST_SEARCH_SHARE + (1 - FIRST_SEARCH_SHARE) * f))}
             out = [better.get(r.row, r) for r in out]
+    hear(1.0)
     return out
 
 
-def _search(space: StateSpace, rows: np.ndarray) -> list[RowReport]:
+def _search(space: StateSpace, rows: np.ndarray, hear) -> list[RowReport]:
     path = space.path
     machine_mode = constraints.machine_mode(space.machine)
     out = []
@@ -106,6 +115,7 @@ def _search(space: StateSpace, rows: np.ndarray) -> list[RowReport]:
             out.append(RowReport(int(chunk[r]), bool(feasible[r]), float(space.alphas[ia[r]]), float(taus[r]),
                                  float(values.dexterity.kappa_v[r, 0]), float(values.dexterity.kappa_w[r, 0]),
                                  values.violations(r, 0), modes[r], float(margin[r])))
+        hear((start + k) / len(rows))
     return out
 
 

@@ -205,10 +205,15 @@ def test_rapids_start_new_segments(resolutions):
 
 
 def test_untwisted_crossing_is_refused_with_rows(seed):
-    r = resolve(seed, read_toolpath(SAMPLES / "crossing_6axis.csv", seed), compare=False)
+    """Refused, naming every row; the progress rises to the end through the search of the
+    failing rows (the last 5 %, which can take the longest on a misplaced part)."""
+    heard = []
+    r = resolve(seed, read_toolpath(SAMPLES / "crossing_6axis.csv", seed), compare=False, progress=heard.append)
     assert not r.ok
     assert {x.row for x in r.infeasible} == set(range(201))
     assert all(not x.feasible and x.violations for x in r.infeasible)
+    assert heard == sorted(heard) and heard[-1] == 1.0
+    assert any(0.95 < f < 1.0 for f in heard)
 
 
 def test_a_zero_dexterity_crossing_is_located(seed):
