@@ -118,14 +118,9 @@ def _v(p, scale) -> dict:
     return _vs(p, scale)[0]
 
 
-@functools.lru_cache(maxsize=None)
-def _rgba_of(colour: tuple) -> tuple:
-    return tuple(zip("rgba", (round(float(c), 4) for c in (*colour, 1.0)[:4])))
-
-
 def _rgba(colour) -> dict:
     """An RGB or RGBA tuple as a foxglove.Color (opaque where no alpha is given)."""
-    return dict(_rgba_of(tuple(float(c) for c in colour)))
+    return dict(zip("rgba", (round(float(c), 4) for c in (*colour, 1.0)[:4])))
 
 
 def _rgbas(colours) -> list[dict]:

@@ -104,8 +104,9 @@ def smooth_knots(space: StateSpace, lo: int, hi: int, s_k, knots: KnotFrames, al
     end knots and pinned torsions kept. Where the smoothed state leaves the workspace or
     the dexterity floor (at a knot, or at an interval midpoint), w there and next to it
     grows SMOOTHING_PULL-fold, pulling the curve back to the knot values, and the check
-    is repeated (also at ``probes``, path parameters where samples failed before); knots the unsmoothed choice already fails are the repairs' business.
-    After SMOOTHING_ROUNDS rounds the knots stay as they were."""
+    is repeated (also at ``probes``, path parameters where samples failed before); knots
+    the unsmoothed choice already fails are the repairs' business. After
+    SMOOTHING_ROUNDS rounds the knots stay as they were."""
     from scipy.sparse import diags
     k = len(s_k)
     if k < 6 or length <= 0:
