@@ -27,8 +27,12 @@ def command(ctx, toolpath, json_path, all_rows, whole_path, **kw):
     from pmcam.report import row_ranges
 
     from .format import format_ranges
-    outcome = run_check(toolpath, CheckOptions(inputs=inputs_from(kw), resolution=resolution_from(kw),
-                                               all_rows=all_rows, path=whole_path, json=json_path))
+    from .progress import progress_bar
+    steps = 1000
+    with progress_bar(ctx, "check", steps) as update:
+        outcome = run_check(toolpath, CheckOptions(inputs=inputs_from(kw), resolution=resolution_from(kw),
+                                                   all_rows=all_rows, path=whole_path, json=json_path),
+                            lambda fraction: update(steps * fraction))
     report, path = outcome.report, outcome.toolpath
     for warning in path.warnings:
         click.echo(f"pmcam: warning: {warning}", err=True)

@@ -41,13 +41,25 @@ class CheckOutcome:
         return self.report["poses"] - self.report["feasible"]
 
 
-def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
-    """Check one toolpath; unusable input raises :class:`pmcam.errors.InputError`."""
-    machine, toolpath = options.inputs.load(toolpath_path)
+#: Shares of :func:`run_check`'s progress: reading, then (with ``path``) the resolution,
+#: which searches the rows it fails itself (all the rest; with ``all_rows`` up to
+#: PATH_SHARE, then the search of every row).
+READ_SHARE, PATH_SHARE = 0.05, 0.5
+
+
+def run_check(toolpath_path, options: CheckOptions, progress=None) -> CheckOutcome:
+    """Check one toolpath; unusable input raises :class:`pmcam.errors.InputError`.
+    ``progress(fraction)`` hears the reading, the resolution (with ``path``) and the search
+    of the rows go on, rising to 1."""
+    hear = progress or (lambda fraction: None)
+    machine, toolpath = options.inputs.load(toolpath_path, lambda f: hear(READ_SHARE * f))
     settings = options.resolution
     resolution = None
+    start = READ_SHARE
     if options.path:
-        resolution = resolve(machine, toolpath, settings, compare=False)
+        start = PATH_SHARE if options.all_rows else 1.0
+        resolution = resolve(machine, toolpath, settings, compare=False,
+                             progress=lambda f: hear(READ_SHARE + (start - READ_SHARE) * f))
         path = resolution.path
     else:
         path = PathPoses(machine, toolpath)
@@ -58,7 +70,8 @@ def run_check(toolpath_path, options: CheckOptions) -> CheckOutcome:
         rows = np.arange(len(toolpath))
         if not options.all_rows:          # rows shown feasible on a sparser grid need no full search
             rows = rows[~feasible_rows(space, settings, rows)]
-        rows = search_rows(space, rows, finest)
+        rows = search_rows(space, rows, finest, lambda f: hear(start + (1 - start) * f))
+    hear(1.0)
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)
     if resolution is not None:
         report["path"] = {"followed": bool(resolution.ok), "reconfigurations": len(resolution.reconfigurations),

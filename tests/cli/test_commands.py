@@ -283,3 +283,19 @@ def test_comma_separated_numbers_are_parsed_alike_by_every_command(command, args
     values and each option's own condition, each refused as a usage error naming it."""
     result = run(command, *([SAMPLES / "helix_5axis.csv"] if command != "workspace" else []), *args)
     assert result.exit_code == 2 and message in " ".join(result.output.split())
+
+
+@pytest.mark.parametrize("path", [False, True])
+def test_check_progress_rises_to_the_end_through_the_search_of_the_rows(path):
+    """run_check hears the reading, the resolution (with --path) and the search of the
+    rows: its fractions rise to 1, through the end of the search on the settings' grid
+    (the untwisted crossing: 201 rows, every one searched and refused)."""
+    from pmcam.check import READ_SHARE, CheckOptions, run_check
+    heard = []
+    outcome = run_check(SAMPLES / "crossing_6axis.csv", CheckOptions(path=path), heard.append)
+    assert outcome.infeasible == 201
+    assert heard == sorted(heard) and heard[-1] == 1.0
+    # after the reading: the search on the settings' grid ends at a tenth of the rest (a
+    # block of rows), or the resolution's own search at 95 % of it
+    expected = READ_SHARE + (1 - READ_SHARE) * (0.95 + 0.05 * 0.1 if path else 0.1)
+    assert any(f == pytest.approx(expected) for f in heard)
