@@ -131,7 +131,9 @@ def resolve_segment(space: StateSpace, settings: ResolutionSettings, lo: int, hi
                     passing: Callable[[int], Callable[[int], None]], passes: int = 0,
                     outside: Outside | None = None, final: bool = True) -> SegmentChoice:
     """Solve samples lo..hi-1 and repair it: the smoothed knots and, should they fail
-    somewhere, the DP's own; bisect what fails (the DP's choice) and solve again.
+    somewhere, the DP's own; where the DP's own hold, the knots are smoothed again,
+    checked also where the smoothed curve failed (up to PROBE_ROUNDS times); else bisect
+    what fails (the DP's choice) and solve again.
     ``passing(k)`` gives the progress callback of the k-th pass over the samples (k
     counts on from ``passes``). ``outside``: a finer level's window (see
     :func:`pmcam.resolve.segment.solve_segment`); ``final``: no finer level follows (else

@@ -35,32 +35,23 @@ def _acceleration_constraint(amax: tuple):
         np.vstack([np.column_stack([-np.array(amax), np.array(amax)]), [[-UNBOUNDED, UNBOUNDED]]]))
 
 
-def toppra(path, s0, feed, vmax, amax, cap=None, compute=True):
+def toppra(path, s0, feed, vmax, amax):
     """TOPP-RA on the 8-DOF path (7 actuators, then the TCP arc length with the feed as its
-    velocity limit) over the gridpoints s0 (k,); feed (k,) per second, inf for none; cap
-    (k,), where given, bounds s_dot at each gridpoint (through the actuators' velocity
-    limits there). Returns the instance and s_dot (k,) (None where toppra found no
-    parameterisation; the instance alone where not ``compute``)."""
+    velocity limit) over the gridpoints s0 (k,); feed (k,) per second, inf for none.
+    Returns the instance and s_dot (k,) (None where toppra found no parameterisation)."""
     import toppra.algorithm as algo
     import toppra.constraint as constraint
     feed_limit = np.where(np.isfinite(feed), feed, UNBOUNDED)
-    vlim = np.tile(np.asarray(vmax, dtype=float), (len(s0), 1))
-    if cap is not None:
-        speed = np.abs(path(s0, 1)[:, :7])
-        capped = np.isfinite(cap)
-        vlim[capped] = np.minimum(vlim[capped], np.maximum(speed[capped] * cap[capped, None], 1e-12))
 
     def velocity_limits(x):
-        i = min(max(int(np.searchsorted(s0, x, side="left")), 0), len(s0) - 1)
+        i = min(max(int(np.searchsorted(s0, x, side="left")), 1), len(s0) - 1)
         lim = np.full((8, 2), [-UNBOUNDED, UNBOUNDED])
-        lim[:7, 0], lim[:7, 1] = -vlim[i], vlim[i]
-        lim[7, 1] = feed_limit[max(i, 1)]
+        lim[:7, 0], lim[:7, 1] = -vmax, vmax
+        lim[7, 1] = feed_limit[i]
         return lim
     instance = algo.TOPPRA([constraint.JointVelocityConstraintVarying(velocity_limits),
                             _acceleration_constraint(tuple(np.asarray(amax, dtype=float).tolist()))], path, gridpoints=s0,
                            parametrizer="ParametrizeConstAccel")
-    if not compute:
-        return instance, None
     _, sd, _, _ = instance.compute_parameterization(0.0, 0.0, return_data=True)
     if sd is None or not np.all(np.isfinite(sd)):
         return instance, None
