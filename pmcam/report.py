@@ -170,17 +170,18 @@ def plan_report(machine: Machine, toolpath: Toolpath, resolution: Resolution) ->
                              "finest_step_deg": c["finest_step_deg"]} for c in resolution.closed],
         "finest_step_deg": resolution.finest_step_deg,
         "rows": [row_entry(toolpath, r) for r in resolution.infeasible
-                 if not r.feasible or _segment_whole(resolution, r.row)],
+                 if not r.feasible or _cut_off(resolution, r.row)],
         "warnings": list(toolpath.warnings),
     }
 
 
-def _segment_whole(resolution: Resolution, row: int) -> bool:
-    """Every knot of the row's segment has a feasible state: a row feasible alone there is
-    cut off from its neighbours. (In a segment broken elsewhere it is only collateral.)"""
+def _cut_off(resolution: Resolution, row: int) -> bool:
+    """A row the choice fails, feasible alone, in a segment where every failing row is
+    feasible alone: it is cut off from its neighbours (no continuous choice reaches it).
+    In a segment broken by a row infeasible alone it is only collateral."""
     for seg in resolution.segments:
         if seg.lo <= row < seg.hi:
-            return bool(seg.summary.feasible.all())
+            return all(r.feasible for r in resolution.infeasible if seg.lo <= r.row < seg.hi)
     return False
 
 

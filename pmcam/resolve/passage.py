@@ -54,13 +54,22 @@ class Outside:
         return np.flatnonzero(keep), j[keep]
 
 
+#: Fine torsion cells added at each end of a (non-circular) coarse arc: the cells between
+#: its end cell and the coarse cell beyond, which the coarse grid ruled out (no knot kept
+#: the tilt and torsion limits there) but a band of the limits thinner than a coarse cell
+#: may reach.
+PAD = FACTOR - 1
+
+
 def fine_arc(arc: tuple, p_full: int) -> tuple:
-    """The finer grid's torsion arc (cells of its p_full cells) covering the coarse arc."""
+    """The finer grid's torsion arc (cells of its p_full cells) covering the coarse arc and
+    PAD cells beyond each end (fewer than p_full: a coarse arc that is not the circle
+    leaves out a coarse cell)."""
     cells, circular, some = arc
     if circular:
         return np.arange(p_full), True, some
-    start = int(cells[0]) * FACTOR
-    return (start + np.arange((len(cells) - 1) * FACTOR + 1)) % p_full, False, some
+    start = int(cells[0]) * FACTOR - PAD
+    return (start + np.arange((len(cells) - 1) * FACTOR + 1 + 2 * PAD)) % p_full, False, some
 
 
 def widths(s_k: np.ndarray, max_cells: int, spacing: float) -> np.ndarray:
@@ -69,11 +78,13 @@ def widths(s_k: np.ndarray, max_cells: int, spacing: float) -> np.ndarray:
 
 
 def upsampled(scores: np.ndarray, passable: np.ndarray, circular_tau: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Coarse scores and passable cells (k, pc, mc) on the finer lattice (k, pf, mf): the
-    coarse states on every FACTOR-th cell (-inf between), a fine cell passable where the
-    coarse cells around it are (alpha wraps; torsion wraps where ``circular_tau``)."""
+    """Coarse scores and passable cells (k, pc, mc) on the finer lattice (k, pf, mf) of
+    :func:`fine_arc`: the coarse states on every FACTOR-th cell (-inf between, and on the
+    PAD cells beyond a non-circular arc's ends), a fine cell passable where the coarse
+    cells around it are (alpha wraps; torsion wraps where ``circular_tau``)."""
     k, pc, mc = scores.shape
     f = FACTOR
+    pad = 0 if circular_tau else PAD
     pf = pc * f if circular_tau else (pc - 1) * f + 1
     out = np.full((k, pf, mc * f), -np.inf, dtype=scores.dtype)
     out[:, ::f, ::f] = scores
@@ -90,12 +101,16 @@ def upsampled(scores: np.ndarray, passable: np.ndarray, circular_tau: bool) -> t
         through[:, ::f, d::f] = along_alpha
         through[:, d::f, ::f][:, :rows] = along_tau
         through[:, d::f, d::f][:, :rows] = both
+    if pad:
+        widths = ((0, 0), (pad, pad), (0, 0))
+        out, through = np.pad(out, widths, constant_values=-np.inf), np.pad(through, widths)
     return out, through
 
 
 def upsampled_summary(summary: KnotSummary, taus_fine: np.ndarray, circular_tau: bool) -> KnotSummary:
-    """A coarse summary on the finer lattice (per-knot values kept; cell indices times
-    FACTOR; best_over_tau on every FACTOR-th alpha, NaN between)."""
+    """A coarse summary on the finer lattice of :func:`fine_arc` (per-knot values kept; cell
+    indices times FACTOR, after the PAD cells of a non-circular arc; best_over_tau on every
+    FACTOR-th alpha, NaN between)."""
     f = FACTOR
     k, mc = summary.best_over_tau.shape
     pc = len(summary.taus)
@@ -103,10 +118,11 @@ def upsampled_summary(summary: KnotSummary, taus_fine: np.ndarray, circular_tau:
     best = np.full((k, mf), np.nan)
     best[:, ::f] = summary.best_over_tau
     tau_at = np.zeros((k, mf), dtype=summary.tau_at_alpha.dtype)
-    tau_at[:, ::f] = summary.tau_at_alpha * f
+    pad = 0 if circular_tau else PAD
+    tau_at[:, ::f] = summary.tau_at_alpha * f + pad
 
     def flat(index):
         jt, ia = np.unravel_index(index, (pc, mc))
-        return (jt * f) * mf + ia * f
+        return (jt * f + pad) * mf + ia * f
     return KnotSummary(taus_fine, circular_tau, summary.feasible.copy(), best, tau_at, flat(summary.greedy),
                        flat(summary.nearest), summary.best_dex.copy(), summary.margin.copy())

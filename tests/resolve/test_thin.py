@@ -6,8 +6,10 @@ import pytest
 
 from pmcam.resolve import ResolutionSettings, resolve
 from pmcam.resolve.dp import RunProblem, dp, solve_run
-from pmcam.resolve.passage import upsampled
+from pmcam.resolve.passage import fine_arc, upsampled
 from pmcam.toolpath import Toolpath
+
+from conftest import SAMPLES
 
 
 def spiral(peak_deg: float, n: int = 800) -> Toolpath:
@@ -70,13 +72,18 @@ def test_upsampled_states_sit_on_every_second_cell_and_pass_between_feasible_nei
     scores = np.full((1, 3, 4), -np.inf, dtype=np.float32)
     scores[0, 0, 1] = scores[0, 0, 2] = 0.5
     scores[0, 1, 2] = 0.25
-    fine, through = upsampled(scores, np.isfinite(scores), circular_tau=False)
-    assert fine.shape == (1, 5, 8)
+    padded, padded_through = upsampled(scores, np.isfinite(scores), circular_tau=False)
+    assert padded.shape == (1, 7, 8)                          # a fine cell beyond each end of the arc
+    assert np.isneginf(padded[:, [0, -1]]).all() and not padded_through[:, [0, -1]].any()
+    fine, through = padded[:, 1:-1], padded_through[:, 1:-1]
     np.testing.assert_array_equal(fine[:, ::2, ::2], scores)
     assert np.isneginf(fine[:, 1::2]).all() and np.isneginf(fine[:, :, 1::2]).all()
     assert through[0, 0, 3] and not through[0, 0, 1]          # between (0,1)-(0,2); not (0,0)-(0,1)
     assert through[0, 1, 4] and not through[0, 1, 2]          # between (0,2)-(1,2) along torsion
     assert not through[0, 1, 3]                               # the corner needs all four
+    cells, circular, _ = fine_arc((np.array([35, 0, 1]), False, True), 72)
+    np.testing.assert_array_equal(cells, [69, 70, 71, 0, 1, 2, 3])   # the arc's fine cells, one beyond each end
+    assert not circular and len(cells) == padded.shape[1]
 
 
 @pytest.mark.parametrize("shift", [1, 2])
@@ -150,3 +157,38 @@ def test_knots_smoothed_again_where_the_smoothed_curve_failed_between_knots(seed
     r = resolve(seed, tp, compare=False)
     assert r.ok and r.worst.min() >= 0
     np.testing.assert_array_equal(corner_rows(r.actuators, 0, len(tp))[0], [4003, 6002])
+
+
+EDGE_ROWS = """x,y,z,i,j,k,motion
+-0.36758,0.00072,-0.0262,-0.415803023002,0.588325883003,0.693527578003,rapid
+-0.36764,0.00067,-0.02619,-0.415823558883,0.588311368835,0.693527577806,cut
+-0.38313,-0.01252,-0.02442,-0.420668361093,0.58460339913,0.693741303154,cut
+-0.38318,-0.01256,-0.02441,-0.420678564916,0.584596056884,0.693741302862,cut
+-0.40311,-0.0298,-0.02208,-0.424643532994,0.581542414992,0.693892130991,cut
+"""
+
+
+@pytest.mark.parametrize("pad", [1, 0])
+def test_a_band_of_the_torsion_limit_beyond_the_coarse_arc_is_found_on_the_finer_grid(tmp_path, monkeypatch, pad):
+    """Five rows of the LinuxCNC boat as `pmcam setup` placed it (setup 2 on the tilted
+    tool): the tilt and torsion limits leave these rows a torsion band near 52.5 deg, between
+    the 5 deg grid's 50 (outside the limits for every row) and 55 (inside for a
+    neighbour: the coarse arc's end). The finer grids reach it only through the cells they
+    add beyond the coarse arc's ends; without them (pad 0) the path is refused, and the
+    refusal names every row as feasible alone but reached by no continuous choice."""
+    from pmcam.check import CheckOptions, run_check
+    from pmcam.inputs import InputOptions
+    import pmcam.resolve.passage as passage
+    monkeypatch.setattr(passage, "PAD", pad)
+    (tmp_path / "edge.csv").write_text(EDGE_ROWS)
+    (tmp_path / "setup.toml").write_text(
+        f'inherits = "{SAMPLES / "seed-dm-tilted-tool.toml"}"\nname = "boat-setup-2"\n[workpiece]\n'
+        "origin = [-0.539370583, 0.274605503, 1.93092859]\nzyz_deg = [48.5245418, 10.0735686, 122.070517]\n")
+    out = run_check(tmp_path / "edge.csv", CheckOptions(InputOptions(machine=str(tmp_path / "setup.toml")), path=True))
+    assert out.infeasible == 0                                      # every row feasible on its own
+    if pad:
+        assert out.report["path"] == {"followed": True, "reconfigurations": 0, "reason": None}
+    else:
+        assert out.report["path"]["reason"] == (
+            "5 of 5 poses cannot be made feasible on grids refined down to 1.25 deg (5 of them are feasible "
+            "alone, but no continuous choice reaches them); nothing was planned")
