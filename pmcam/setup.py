@@ -10,8 +10,9 @@ tilted by the rotation vector (tx, ty, 0) (deg; its length is clipped to the mac
 The search (:func:`find_placement`) is scipy's differential evolution over the machine's
 ``[setup]`` bounds (narrowed by the caller), seeded for reproducibility. It scores a placement
 on a sample of the cut rows: the share of them feasible on a grid four times sparser than the
-resolution's (a proof for those rows: their states are states of the full grid), ties broken
-by the smallest of their best dexterities. The best few placements are then checked on every
+resolution's (a proof for those rows: their states are states of the full grid), each row
+it misses credited with up to half a row by how near it comes (its largest normalised
+margin), ties broken by the smallest of their best dexterities. The best few placements are then checked on every
 cut row as ``pmcam check`` checks rows, and ranked by the rows feasible, then the least
 dexterity, then the mean. :func:`find_setups` repeats the search on the rows still open, one
 setup at a time, until every row the machine can reach is covered.
@@ -103,27 +104,56 @@ def _sparse(settings: ResolutionSettings) -> ResolutionSettings:
                                torsion_step_deg=settings.torsion_step_deg * SPARSE)
 
 
-def _best_dexterity(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> np.ndarray:
-    """(n,) each row's best dexterity on the settings' grid in the machine's mode, -inf where
-    no state is feasible."""
+def _best_dexterity(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings,
+                    modes: str = "rest") -> np.ndarray:
+    """(n,) each row's best dexterity on the settings' grid in the machine's mode (``modes``
+    "rest") or in either working mode ("either"), -inf where no state is feasible."""
+    return _rows_on_grid(machine, toolpath, settings, modes)[0]
+
+
+def _rows_on_grid(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings, modes: str):
+    """Each row's best dexterity (as :func:`_best_dexterity`) and the largest worst
+    normalised margin of its states (>= 0 where feasible; -inf where the tilt or torsion
+    limit rules out every state), both (n,)."""
     path = PathPoses(machine, toolpath)
     space = StateSpace(machine, path, settings)
-    out = np.empty(len(toolpath))
+    either = _either(modes)
+    best, margin = np.empty(len(toolpath)), np.empty(len(toolpath))
     for a in range(0, len(toolpath), 256):
         grid = space.grid(path.positions[a:a + 256], path.rotations[a:a + 256],
-                          None if path.pinned is None else path.pinned[a:a + 256])
-        out[a:a + 256] = grid.score.reshape(len(grid.score), -1).max(axis=1)
-    return out
+                          None if path.pinned is None else path.pinned[a:a + 256], modes=either)
+        worst = grid.either if either else grid.worst
+        score = np.where(worst >= 0, np.nan_to_num(grid.dex, nan=0.0), -np.inf) if either else grid.score
+        best[a:a + 256] = score.reshape(len(score), -1).max(axis=1)
+        margin[a:a + 256] = worst.reshape(len(worst), -1).max(axis=1)
+    return best, margin
 
 
-def score(q, machine: Machine, sample: Toolpath, centre, tilt_max: float, settings: ResolutionSettings) -> float:
-    """The search's energy (lower is better): minus the share of the sample feasible on the
-    sparse grid, less a tie-break below one row's worth by the least best dexterity."""
+def _either(modes: str) -> bool:
+    if modes not in ("rest", "either"):
+        raise ValueError(f"modes must be 'rest' or 'either', got {modes!r}")
+    return modes == "either"
+
+
+#: The search's credit for a row it misses by a normalised margin m < 0 is
+#: NEAR_MISS_CREDIT * exp(m / NEAR_MISS_SCALE) (a feasible row counts 1): placements that
+#: make as many rows feasible are ordered by how near the rest come, so that the search
+#: moves across the plateaus of the count. Margins of misses are a few hundredths.
+NEAR_MISS_CREDIT = 0.5
+NEAR_MISS_SCALE = 0.02
+
+
+def score(q, machine: Machine, sample: Toolpath, centre, tilt_max: float, settings: ResolutionSettings,
+          modes: str = "rest") -> float:
+    """The search's energy (lower is better): minus the sample's feasible share on the sparse
+    grid (in ``modes``) with the near misses' credit, less a tie-break below one row's
+    worth by the least best dexterity."""
     placed = machine.with_workpiece(placement_transform(q, centre, tilt_max))
-    best = _best_dexterity(placed, sample, settings)
+    best, margin = _rows_on_grid(placed, sample, settings, modes)
     ok = np.isfinite(best)
+    near = NEAR_MISS_CREDIT * np.exp(np.clip(margin[~ok], -50 * NEAR_MISS_SCALE, 0.0) / NEAR_MISS_SCALE).sum()
     tie = float(np.clip(best[ok].min(), 0.0, 0.999)) if ok.any() else 0.0
-    return -(ok.sum() + 0.5 * tie) / len(sample)
+    return -(ok.sum() + near + 0.5 * tie) / len(sample)
 
 
 @dataclass
@@ -156,11 +186,12 @@ class Placement:
 
 
 def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings,
-           detail: bool = True) -> Placement:
+           detail: bool = True, modes: str = "rest") -> Placement:
     """The per-row check of ``rows`` at placement q: with ``detail`` exactly as ``pmcam
     check`` (the rows the sparser grids do not prove searched on the full grid, then on the
-    finest where they miss by little, each infeasible row's report kept); without, the full
-    grid's verdict alone (for ranking candidates)."""
+    finest where they miss by little, each infeasible row's report kept, with the modes it
+    is feasible in); without, the full grid's verdict alone in ``modes`` (for ranking
+    candidates)."""
     transform = placement_transform(q, centre, tilt_max)
     placed = machine.with_workpiece(transform)
     sub = toolpath.take(rows)
@@ -175,8 +206,9 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
             feasible[r.row] = r.feasible
     else:
         todo = order[~feasible]
-        feasible[todo] = np.isfinite(_best_dexterity(placed, sub.take(todo), settings)) if len(todo) else []
-    best = _best_dexterity(placed, sub.take(np.flatnonzero(feasible)), _sparse(settings)) if feasible.any() else []
+        feasible[todo] = np.isfinite(_best_dexterity(placed, sub.take(todo), settings, modes)) if len(todo) else []
+    best = _best_dexterity(placed, sub.take(np.flatnonzero(feasible)), _sparse(settings),
+                           modes if not detail else "rest") if feasible.any() else []
     best = np.asarray(best)[np.isfinite(best)] if len(best) else np.zeros(0)
     return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
                      float(best.min()) if len(best) else 0.0, float(best.mean()) if len(best) else 0.0,
@@ -186,19 +218,23 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
                    settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 64, seed: int = 0,
                    evaluations: int = 2000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
-                   candidates: int = 3, popsize: int = 16, progress=None) -> Placement:
+                   candidates: int = 3, popsize: int = 16, modes: str = "rest", progress=None) -> Placement:
     """The best placement for ``rows`` (default: every cut row) within ``bounds`` (module
     docstring). ``evaluations`` bounds the search (the same seed and evaluations, the same
     placement); ``seconds``, where given, stops it sooner on a slow machine, at the price of
-    that reproducibility. ``progress`` is called with (evaluations done, evaluations at most)."""
+    that reproducibility. ``modes``: count the rows feasible in the rest configuration's
+    working mode (the default: the rows a plan can cut) or in either mode ("either": the
+    count of a model that ignores the modes, to compare searches with; the result's
+    ``share_either_mode``). ``progress`` is called with (evaluations done, evaluations at most)."""
     from scipy.optimize import differential_evolution
 
+    _either(modes)
     rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
     bounds = bounds or Bounds.of(machine)
     centre = bounding_centre(toolpath, rows)
     picked = rows[np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))]
     energy = functools.partial(score, machine=machine, sample=toolpath.take(picked), centre=centre,
-                               tilt_max=bounds.tilt_max, settings=_sparse(settings))
+                               tilt_max=bounds.tilt_max, settings=_sparse(settings), modes=modes)
     free = bounds.high > bounds.low
     fixed = bounds.low.copy()
 
@@ -232,7 +268,8 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     else:
         tops = [fixed]
     if len(tops) > 1:
-        ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False) for q in tops]
+        ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False, modes=modes)
+                  for q in tops]
         tops = [max(ranked, key=lambda p: p.rank()).q]
     return verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings)
 

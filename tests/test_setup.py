@@ -11,7 +11,8 @@ from pmcam.check import CheckOptions, run_check
 from pmcam.errors import MachineFileError
 from pmcam.inputs import InputOptions
 from pmcam.machine import read_machine
-from pmcam.setup import Bounds, cut_rows, find_placement, placement_transform, setup_file
+from pmcam.resolve import ResolutionSettings
+from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, setup_file, verify
 from pmcam.toolpath import read_toolpath
 from pmcam_cli.main import cli
 
@@ -54,6 +55,29 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     assert check.infeasible == 0                                   # pmcam check agrees, row by row
     again = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
+
+
+def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches(seed):
+    """At this placement some helix rows are feasible only in the mode the rest is not in:
+    the count that ignores the modes (the issue's reference model) takes them, the rest's
+    count does not, and the detailed check names their mode."""
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
+    rows = cut_rows(toolpath)[::4]
+    centre, q = bounding_centre(toolpath, rows), np.array([0.3, 0.3, 1.9, 0.0, 20.0, 0.0])
+    rest = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings(), detail=False)
+    either = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings(), detail=False, modes="either")
+    detail = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings())
+    assert not (rest.feasible & ~either.feasible).any()              # a rest-mode row is an either-mode row
+    other = {int(r.row) for r in detail.reports if r.modes}
+    assert other and all(r.modes == (-1,) and r.violations[0]["constraint"] == "working_mode"
+                         for r in detail.reports if r.modes)
+    gained = set(np.flatnonzero(either.feasible & ~rest.feasible).tolist())
+    assert gained and gained <= other                                 # only the other mode's rows are gained
+    assert either.feasible.sum() <= detail.share_either_mode * len(rows)
+    fixed = Bounds(q, q, 30.0)
+    assert find_placement(seed, toolpath, rows, fixed, modes="either", **FAST).share_either_mode == detail.share_either_mode
+    with pytest.raises(ValueError, match="modes must be 'rest' or 'either', got 'both'"):
+        find_placement(seed, toolpath, rows, fixed, modes="both", **FAST)
 
 
 def line(path, length=3.0, n=121):
