@@ -1,15 +1,18 @@
 """Issue 15: `pmcam setup` on the four real toolpaths of ../shared/realpaths, on seed-dm with
 the straight tool and with the tool at 35 deg (samples/seed-dm-tilted-tool.toml).
 
-Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N]``. Prints, per
+Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan]``. Prints, per
 file and tool: the share of cut rows feasible with the part's centre at (0, 0, 2.1) dm and no
 turn, with the best single placement (and its search time), the best placement of a search that
 counts either working mode as the issue's reference model did (to compare the searches; a plan
-can use only the rest's mode), and the setups that cover every reachable row. Targets: each single-setup search within 60 s on the 2-core machine; shares
+can use only the rest's mode), and the setups that cover every reachable row (each holding the rows
+one plan reaches); with ``--plan`` each setup is then planned as ``pmcam plan -m SETUP.toml`` would
+plan it, and the refusals are printed with their reasons. Targets: each single-setup search within 60 s on the 2-core machine; shares
 at least those the issue measured with a reference search.
 """
 
 import argparse
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,9 +32,10 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("dir", nargs="?", default=str(Path(__file__).parent.parent.parent / "shared" / "realpaths"))
     parser.add_argument("--setups-max", type=int, default=6)
+    parser.add_argument("--plan", action="store_true", help="plan every setup found")
     args = parser.parse_args()
     print(f"{'toolpath':<36} {'tool':<10} {'rows':>6} {'centred':>8} {'best':>7} {'either':>7} {'search s':>9} "
-          f"{'either search':>14} {'setups':>7} {'covered':>8} {'setups s':>9}")
+          f"{'either search':>14} {'setups':>7} {'covered':>8} {'setups s':>9}{'  planned' if args.plan else ''}")
     for name, units in FILES:
         for label, machine_ref in MACHINES:
             machine = load_machine(machine_ref)
@@ -48,7 +52,27 @@ def main():
             covered = 1 - len(plan.unreachable) / len(rows)
             print(f"{name:<36} {label:<10} {len(rows):>6} {centred:>8.1%} {best.share:>7.1%} "
                   f"{best.share_either_mode:>7.1%} {search:>9.1f} "
-                  f"{either.share_either_mode:>14.1%} {len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}", flush=True)
+                  f"{either.share_either_mode:>14.1%} {len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}"
+                  + (plan_setups(machine_ref, toolpath, plan) if args.plan else ""), flush=True)
+
+
+def plan_setups(machine_ref, toolpath, plan) -> str:
+    """Each setup planned from its machine file and rows, as `pmcam setup` writes them:
+    how many planned, and each refusal's reason."""
+    from pmcam.inputs import InputOptions
+    from pmcam.plan import PlanOptions, run_plan
+    from pmcam.setup import machine_reference, setup_file
+    from pmcam.toolpath import write_csv
+    refused = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, s in enumerate(plan.setups, start=1):
+            machine_file, rows = Path(tmp) / f"setup-{k}.toml", Path(tmp) / f"setup-{k}.csv"
+            machine_file.write_text(setup_file(machine_reference(machine_ref), f"setup-{k}", s.placement))
+            write_csv(rows, toolpath.take(s.rows))
+            outcome = run_plan(rows, PlanOptions(InputOptions(machine=str(machine_file)), log=str(Path(tmp) / "log.mcap")))
+            if outcome.status != "planned":
+                refused.append(f"setup {k}: {outcome.reason}")
+    return f" {len(plan.setups) - len(refused):>4}/{len(plan.setups)}" + "".join(f"\n    {r}" for r in refused)
 
 
 if __name__ == "__main__":

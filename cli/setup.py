@@ -103,12 +103,12 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
 
         from pmcam.report import row_entry
         last = result.last
-        whole = [dataclasses.replace(r, row=int(last.rows[r.row])) for r in last.reports]
-        out = set(int(r) for r in result.unreachable)
-        out_rows = [row_entry(path, r) for r in sorted(whole, key=lambda r: r.row) if r.row in out]
-        click.echo(f"{len(result.unreachable)} cut rows stay out (no setup makes them feasible; the last search's "
-                   "verdict on them):")
-        for line in format_ranges(row_ranges(out_rows)):
+        verdicts = {**result.cut_off, **{int(last.rows[r.row]): dataclasses.replace(r, row=int(last.rows[r.row]))
+                                         for r in last.reports}}
+        out_rows = [row_entry(path, verdicts[r]) for r in sorted(int(r) for r in result.unreachable) if r in verdicts]
+        click.echo(f"{len(result.unreachable)} cut rows stay out (no setup makes them feasible, or none reaches "
+                   "them in a continuous plan; the last search's verdict on them):")
+        for line in format_ranges(row_ranges(out_rows, include_feasible=True)):
             click.echo(line)
     if json_path:
         write_json(json_path, {"toolpath": toolpath, "machine": m.name, "cut_rows": cut, "setups": entries,

@@ -34,6 +34,7 @@ from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace, search_rows
 from .resolve.diagnostics import feasible_rows
+from .resolve.results import RowReport
 from .toolpath import Toolpath
 
 #: The search's sparse grid, as a multiple of the resolution's steps.
@@ -293,25 +294,63 @@ class SetupPlan:
     unreachable: np.ndarray          # cut rows no setup could reach
     seconds: float
     last: Placement | None = None    # the last search's placement (its reports cover ``unreachable``)
+    cut_off: dict = field(default_factory=dict)   # row -> RowReport: feasible, but no plan reached it
+
+
+#: Resolutions of a setup's rows, each dropping what the last one could not follow.
+PLAN_ROUNDS = 4
+
+
+def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings = ResolutionSettings()):
+    """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one plan cuts:
+    the rows resolved as ``pmcam plan`` resolves the setup's toolpath (runs of consecutive
+    rows joined by positioning moves), less, round by round (PLAN_ROUNDS), the rows of each
+    passage shown closed (the path then stops before it and moves to the row after it:
+    both sides may plan), else the rows the choice fails. Returns (rows kept, the dropped
+    rows' RowReports, rows of the whole toolpath)."""
+    from .resolve import resolve
+    rows = np.asarray(rows, dtype=int)
+    dropped = []
+    for _ in range(PLAN_ROUNDS):
+        if not len(rows):
+            break
+        resolution = resolve(machine, toolpath.take(rows), settings, compare=False)
+        if resolution.ok:
+            break
+        closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
+        bad = np.unique(np.concatenate(closed)) if closed else np.unique([r.row for r in resolution.infeasible])
+        if not len(bad):
+            break
+        reports = {int(r.row): r for r in resolution.infeasible}
+        dropped += [dataclasses.replace(reports[i], row=int(rows[i])) if i in reports else
+                    RowReport(int(rows[i]), True, 0.0, 0.0, 0.0, 0.0, []) for i in bad]
+        rows = np.delete(rows, bad)
+    return rows, dropped
 
 
 def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,
-                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, progress=None,
-                **search) -> SetupPlan:
+                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, plan_check: bool = True,
+                progress=None, **search) -> SetupPlan:
     """Setups one at a time, each placed for the cut rows still open and cutting those it
-    makes feasible, until every row is covered, ``count`` setups are made, or a new setup
-    would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
+    makes feasible (with ``plan_check``, those of them one plan cuts: :func:`plannable_rows`;
+    the rest stay open), until every row is covered, ``count`` setups are made, or a new
+    setup would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
     started = time.perf_counter()
     open_rows = cut_rows(toolpath)
-    setups, placement = [], None
+    setups, placement, cut_off = [], None, {}
     while len(open_rows) and (count is None or len(setups) < count):
         placement = find_placement(machine, toolpath, open_rows, bounds, settings, progress=progress, **search)
         covered = open_rows[placement.feasible]
+        if plan_check and len(covered):
+            covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
+                                              covered, settings)
+            cut_off.update((r.row, r) for r in dropped)
         if len(covered) < min_rows:
             break
         setups.append(Setup(placement, covered))
-        open_rows = open_rows[~placement.feasible]
-    return SetupPlan(setups, open_rows, time.perf_counter() - started, placement)
+        open_rows = np.setdiff1d(open_rows, covered)
+    return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,
+                     {row: r for row, r in cut_off.items() if row in set(open_rows.tolist())})
 
 
 def setup_file(machine_ref: str, name: str, placement: Placement, note: str = "") -> str:

@@ -80,6 +80,48 @@ def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches
         find_placement(seed, toolpath, rows, fixed, modes="both", **FAST)
 
 
+
+JUMP_ROWS = """x,y,z,i,j,k,motion
+0.37882,-0.0988,-0.0623,0.695806681701,-0.204351646912,0.688544454704,rapid
+0.37997,-0.09319,-0.0619,0.700858960859,-0.184076108963,0.689139102861,cut
+0.38072,-0.08908,-0.0616,0.7037819049,-0.170991058976,0.689531063902,cut
+0.38165,-0.08322,-0.06117,0.707090680114,-0.154506855025,0.690036522111,cut
+0.38257,-0.07616,-0.06063,0.710071251842,-0.137599492969,0.690554267847,cut
+0.38335,-0.06878,-0.06004,0.712328744949,-0.122861298991,0.691008581951,cut
+0.3842,-0.05888,-0.0592,0.714456255809,-0.106674219971,0.691500447815,cut
+0.38449,-0.05468,-0.05885,0.714456255809,-0.106674219971,0.691500447815,cut
+0.38775,-0.05457,-0.06268,0.796336486246,-0.104076244032,0.595832473184,cut
+0.39053,-0.05441,-0.06688,0.865587342877,-0.0998303849858,0.49070606893,cut
+0.39025,-0.05861,-0.06723,0.865587342877,-0.0998303849858,0.49070606893,cut
+0.3898,-0.06442,-0.06769,0.864333998087,-0.110831072011,0.490553986049,cut
+0.38931,-0.0698,-0.06812,0.862870440161,-0.122374460023,0.490386679092,cut
+0.38866,-0.07593,-0.06859,0.860731184283,-0.137373787045,0.490173715161,cut
+"""
+
+
+def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp_path):
+    """Fourteen rows of the LinuxCNC boat as setup 1 placed it on the tilted tool: every row
+    feasible, but at rows 9 and 10 (1-based) the tool axis swings about 7 deg a row (0.3 mm) and the
+    feasible torsion band jumps from about -77 deg to above -50: no continuous choice
+    passes. The setup keeps the rows either side (a positioning move joins them, and both
+    runs plan) and leaves the two rows of the passage to another setup."""
+    from pmcam.inputs import InputOptions
+    from pmcam.resolve import resolve
+    from pmcam.setup import plannable_rows
+    (tmp_path / "jump.csv").write_text(JUMP_ROWS)
+    (tmp_path / "setup.toml").write_text(
+        f'inherits = "{SAMPLES / "seed-dm-tilted-tool.toml"}"\nname = "boat-setup-1"\n[workpiece]\n'
+        "origin = [-0.191628778, 0.273643357, 2.07247321]\nzyz_deg = [37.7548763, 14.9120403, -94.7012967]\n")
+    machine, toolpath = InputOptions(machine=str(tmp_path / "setup.toml")).load(tmp_path / "jump.csv", lambda f: None)
+    whole = resolve(machine, toolpath, compare=False)
+    assert not whole.ok and [(c["first_row"], c["last_row"]) for c in whole.closed] == [(8, 9)]
+    rows = np.arange(len(toolpath))
+    kept, dropped = plannable_rows(machine, toolpath, rows)
+    np.testing.assert_array_equal(kept, np.delete(rows, [8, 9]))
+    assert [(r.row, r.feasible) for r in dropped] == [(8, True), (9, True)]
+    assert resolve(machine, toolpath.take(kept), compare=False).ok
+
+
 def line(path, length=3.0, n=121):
     """A five-axis line along x at z 2, the tool tilted 30 deg: longer than the workspace."""
     x = np.linspace(-length / 2, length / 2, n)
@@ -96,7 +138,8 @@ def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_fil
     one = CliRunner().invoke(cli, ["setup", str(path), "-o", str(tmp_path / "one.toml"), "--tilt-max", "0",
                                    "--evaluations", "80", "--sample", "40", "--jobs", "1"])
     assert one.exit_code == 1                                      # one setup cannot hold it
-    assert "cut rows stay out (no setup makes them feasible; the last search's verdict on them):" in one.output
+    assert ("cut rows stay out (no setup makes them feasible, or none reaches them in a continuous plan; the last "
+            "search's verdict on them):") in one.output
     out = tmp_path / "line-setup.toml"
     result = CliRunner().invoke(cli, ["setup", str(path), "--setups", "auto", "-o", str(out), "--tilt-max", "0",
                                       "--evaluations", "120", "--sample", "40", "--jobs", "1",
