@@ -12,10 +12,12 @@ The search (:func:`find_placement`) is scipy's differential evolution over the m
 on a sample of the cut rows: the share of them feasible on a grid four times sparser than the
 resolution's (a proof for those rows: their states are states of the full grid), each row
 it misses credited with up to half a row by how near it comes (its largest normalised
-margin), ties broken by the smallest of their best dexterities. The best few placements are then checked on every
-cut row as ``pmcam check`` checks rows, and ranked by the rows feasible, then the least
-dexterity, then the mean. :func:`find_setups` repeats the search on the rows still open, one
-setup at a time, until every row the machine can reach is covered.
+margin), ties broken by the smallest of their best dexterities. The best few placements are
+then checked on every cut row as ``pmcam check`` checks rows, and ranked by the rows
+feasible, then the least dexterity, then the mean. :func:`find_setups` repeats the search on
+the rows still open, one setup at a time, each keeping the rows one continuous choice
+reaches (the moves between its runs are left to ``pmcam plan``), until every row the
+machine can reach is covered.
 """
 
 from __future__ import annotations

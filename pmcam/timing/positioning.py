@@ -187,9 +187,11 @@ def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, ta
                        resolution_settings, valid)
     if route is not None:
         return route
+    from .planner import PLAN_SECONDS
     raise RefusedError(f"{label} leaves the workspace in joint space, and no path through feasible "
-                       "poses (straight in position, tilt and torsion, directly or by one via pose, "
-                       "with the centre limb turned where the legs meet) joins its ends")
+                       f"states joins its ends: OMPL's search of the configuration space found none in "
+                       f"{PLAN_SECONDS:g} s, nor does a path straight in position, tilt and torsion, directly "
+                       "or by one via pose, with the centre limb turned where the legs meet")
 
 
 def _via_poses(machine: Machine, a, b) -> list:
