@@ -53,10 +53,10 @@ def main():
             print(f"{name:<36} {label:<10} {len(rows):>6} {centred:>8.1%} {best.share:>7.1%} "
                   f"{best.share_either_mode:>7.1%} {search:>9.1f} "
                   f"{either.share_either_mode:>14.1%} {len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}"
-                  + (plan_setups(machine_ref, toolpath, plan) if args.plan else ""), flush=True)
+                  + (plan_setups(machine_ref, machine, toolpath, plan) if args.plan else ""), flush=True)
 
 
-def plan_setups(machine_ref, toolpath, plan) -> str:
+def plan_setups(machine_ref, machine, toolpath, plan) -> str:
     """Each setup planned from its machine file and rows, as `pmcam setup` writes them:
     how many planned, and each refusal's reason."""
     from pmcam.inputs import InputOptions
@@ -68,7 +68,7 @@ def plan_setups(machine_ref, toolpath, plan) -> str:
         for k, s in enumerate(plan.setups, start=1):
             machine_file, rows = Path(tmp) / f"setup-{k}.toml", Path(tmp) / f"setup-{k}.csv"
             machine_file.write_text(setup_file(machine_reference(machine_ref), f"setup-{k}", s.placement))
-            write_csv(rows, toolpath.take(s.rows))
+            write_csv(rows, toolpath.linked(s.rows, machine.retract)[0])
             outcome = run_plan(rows, PlanOptions(InputOptions(machine=str(machine_file)), log=str(Path(tmp) / "log.mcap")))
             if outcome.status != "planned":
                 refused.append(f"setup {k}: {outcome.reason}")

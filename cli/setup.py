@@ -84,7 +84,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         rows_file = None
         if len(result.setups) > 1 or len(result.unreachable):
             rows_file = target.with_suffix(".csv")
-            write_csv(rows_file, path.take(s.rows))
+            write_csv(rows_file, path.linked(s.rows, m.retract)[0])
         q = s.placement.q
         entries.append({"machine_file": str(target), "toolpath": str(rows_file or toolpath), "rows": len(s.rows),
                         "centre": q[:3].tolist(), "yaw_deg": float(q[3]), "tilt_deg": q[4:].tolist(),

@@ -304,30 +304,61 @@ PLAN_ROUNDS = 4
 
 
 def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings = ResolutionSettings()):
-    """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one plan cuts:
-    the rows resolved as ``pmcam plan`` resolves the setup's toolpath (runs of consecutive
-    rows joined by positioning moves), less, round by round (PLAN_ROUNDS), the rows of each
-    passage shown closed (the path then stops before it and moves to the row after it:
-    both sides may plan), else the rows the choice fails. Returns (rows kept, the dropped
-    rows' RowReports, rows of the whole toolpath)."""
+    """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one continuous
+    choice reaches: the setup's toolpath (:meth:`Toolpath.linked`: runs of consecutive rows,
+    each entered and left backed off the machine's retract along the tool axis) resolved as
+    ``pmcam plan`` resolves it, round by round (PLAN_ROUNDS), each round dropping from
+    ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
+    then backs off before it and comes back after it, and both sides may plan), else the
+    rows the choice fails (a back-off the choice fails drops the row it backs off from);
+    before each round, the run ends the tool cannot back off from at all
+    (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns (rows kept, RowReports of
+    the rows dropped, rows of the whole toolpath)."""
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
-    dropped = []
+    dropped = {}
     for _ in range(PLAN_ROUNDS):
+        rows = _backing_off(machine, toolpath, rows, settings, dropped)
         if not len(rows):
             break
-        resolution = resolve(machine, toolpath.take(rows), settings, compare=False)
+        sub, origin, _ = toolpath.linked(rows, machine.retract)
+        resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
             break
+        reports = {int(r.row): r for r in resolution.infeasible}
         closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
-        bad = np.unique(np.concatenate(closed)) if closed else np.unique([r.row for r in resolution.infeasible])
+        bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
         if not len(bad):
             break
-        reports = {int(r.row): r for r in resolution.infeasible}
-        dropped += [dataclasses.replace(reports[i], row=int(rows[i])) if i in reports else
-                    RowReport(int(rows[i]), True, 0.0, 0.0, 0.0, 0.0, []) for i in bad]
-        rows = np.delete(rows, bad)
-    return rows, dropped
+        for i in bad:
+            row = int(origin[i])
+            dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
+                            RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
+        rows = np.setdiff1d(rows, origin[bad])
+    return rows, [dropped[r] for r in sorted(dropped)]
+
+
+def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):
+    """``rows`` less the ends of runs the tool cannot back off from (the backed-off pose
+    infeasible on its own), run by run inwards until every back-off is feasible; each row
+    dropped goes to ``dropped`` (row -> the RowReport of its back-off, constraints named
+    "back-off: ...")."""
+    while len(rows):
+        sub, origin, backed = toolpath.linked(rows, machine.retract)
+        at = np.flatnonzero(backed)
+        path = PathPoses(machine, sub)
+        space = StateSpace(machine, path, settings)
+        ok = feasible_rows(space, settings, at)
+        reports = search_rows(space, at[~ok], StateSpace(machine, path, settings.finest(machine.geometry.r)))
+        failed = [r for r in reports if not r.feasible]
+        if not failed:
+            return rows
+        for r in failed:                # (the row is feasible: its back-off is not)
+            dropped[int(origin[r.row])] = dataclasses.replace(
+                r, row=int(origin[r.row]), feasible=True,
+                violations=[{**v, "constraint": f"back-off: {v['constraint']}"} for v in r.violations])
+        rows = np.setdiff1d(rows, [origin[r.row] for r in failed])
+    return rows
 
 
 def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,

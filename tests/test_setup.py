@@ -103,8 +103,9 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     """Fourteen rows of the LinuxCNC boat as setup 1 placed it on the tilted tool: every row
     feasible, but at rows 9 and 10 (1-based) the tool axis swings about 7 deg a row (0.3 mm) and the
     feasible torsion band jumps from about -77 deg to above -50: no continuous choice
-    passes. The setup keeps the rows either side (a positioning move joins them, and both
-    runs plan) and leaves the two rows of the passage to another setup."""
+    passes. The setup keeps the rows either side (the cut backs off the retract along the
+    tool axis before the passage, and comes back after it: both runs plan) and leaves the
+    two rows of the passage to another setup."""
     from pmcam.inputs import InputOptions
     from pmcam.resolve import resolve
     from pmcam.setup import plannable_rows
@@ -119,7 +120,14 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     kept, dropped = plannable_rows(machine, toolpath, rows)
     np.testing.assert_array_equal(kept, np.delete(rows, [8, 9]))
     assert [(r.row, r.feasible) for r in dropped] == [(8, True), (9, True)]
-    assert resolve(machine, toolpath.take(kept), compare=False).ok
+    linked, origin, backed = toolpath.linked(kept, machine.retract)
+    np.testing.assert_array_equal(origin, [0, *range(8), 7, 10, *range(10, 14), 13])
+    np.testing.assert_array_equal(np.flatnonzero(linked.rapid), [0, 10])     # a rapid to each run's entry
+    np.testing.assert_allclose(np.linalg.norm(linked.positions - toolpath.positions[origin], axis=1),
+                               np.where(backed, machine.retract, 0.0), atol=1e-12)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", linked.positions[backed] - toolpath.positions[origin[backed]],
+                                         toolpath.axes[origin[backed]]), machine.retract)   # along the tool axis
+    assert resolve(machine, linked, compare=False).ok
 
 
 def line(path, length=3.0, n=121):
@@ -132,6 +140,21 @@ def line(path, length=3.0, n=121):
             f.write(f"{v:.6f},0,2.0,{axis[0]:.9f},{axis[1]:.9f},{axis[2]:.9f}\n")
     return path
 
+
+
+def test_a_run_ends_only_where_the_tool_can_back_off(seed, tmp_path):
+    """The line's rows 35-102 (1-based) are feasible; backing off 0.2 along the tilted
+    axis from its last three leaves the workspace (L4's stroke), so the run ends three
+    rows sooner, and those rows' reports name the back-off's binding constraint."""
+    from pmcam.resolve import ResolutionSettings
+    from pmcam.setup import _backing_off
+    toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
+    dropped = {}
+    kept = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)
+    np.testing.assert_array_equal(kept, np.arange(34, 99))
+    assert {row: (r.feasible, r.violations[0]["constraint"]) for row, r in dropped.items()} == \
+        {row: (True, "back-off: real_L4") for row in (99, 100, 101)}
+    assert len(_backing_off(seed.with_retract(0.05), toolpath, np.arange(34, 102), ResolutionSettings(), {})) == 68
 
 def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_file_check_takes(tmp_path):
     path = line(tmp_path / "line.csv")

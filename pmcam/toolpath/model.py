@@ -49,6 +49,44 @@ class Toolpath:
         return replace(self, positions=pick(self.positions), axes=pick(self.axes), euler=pick(self.euler),
                        torsion=pick(self.torsion), feed=pick(self.feed), rapid=rapid, lines=pick(self.lines))
 
+    def tool_axes(self) -> np.ndarray:
+        """(n, 3) unit tool axes, workpiece frame (the third column of the ZYZ rotation where
+        the rows give full poses)."""
+        if self.axes is not None:
+            return np.asarray(self.axes)
+        phi, theta = np.asarray(self.euler)[:, 0], np.asarray(self.euler)[:, 1]
+        return np.stack([np.cos(phi) * np.sin(theta), np.sin(phi) * np.sin(theta), np.cos(theta)], axis=1)
+
+    def linked(self, rows, retract: float) -> tuple["Toolpath", np.ndarray, np.ndarray]:
+        """The toolpath of the given rows (0-based, in order) cut in runs of consecutive rows,
+        each run entered by a rapid (positioning) move to its first row backed off
+        ``retract`` along the tool axis and a straight approach, and left by a straight
+        back-off from its last row: the runs meet only away from the part. Returns it, the
+        row of this toolpath each of its rows is or backs off from, and which of them are
+        backed off (each (m,))."""
+        rows = np.asarray(rows, dtype=int)
+        starts = np.flatnonzero(np.diff(rows, prepend=-2) != 1)         # each run's first row
+        ends = np.append(starts[1:], len(rows)) if len(starts) else starts
+        # each run with its first and last row once more, backed off: run k's rows move up
+        # by 2k + 1, its entry and exit sit just before and after it
+        shift = 2 * np.repeat(np.arange(len(starts)), ends - starts) + 1
+        entry, exit_ = starts + 2 * np.arange(len(starts)), ends + 2 * np.arange(len(starts)) + 1
+        origin = np.empty(len(rows) + 2 * len(starts), dtype=int)
+        origin[np.arange(len(rows)) + shift] = rows
+        origin[entry], origin[exit_] = rows[starts], rows[ends - 1]
+        backed = np.zeros(len(origin), dtype=bool)
+        backed[entry] = backed[exit_] = True
+
+        def pick(a):
+            return None if a is None else np.asarray(a)[origin]
+        positions = pick(self.positions).astype(float)
+        positions[backed] += retract * self.tool_axes()[origin[backed]]
+        rapid = np.zeros(len(origin), dtype=bool)
+        rapid[entry] = True
+        return (replace(self, positions=positions, axes=pick(self.axes), euler=pick(self.euler),
+                        torsion=pick(self.torsion), feed=pick(self.feed), rapid=rapid, lines=pick(self.lines)),
+                origin, backed)
+
     @classmethod
     def of_tool_frames(cls, source: str, positions: np.ndarray, euler: np.ndarray) -> "Toolpath":
         """A six-axis path of n tool frames (positions (n, 3), ZYZ angles (n, 3) rad, in
