@@ -312,8 +312,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
     before each round, the run ends the tool cannot back off from at all
-    (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns (rows kept, RowReports of
-    the rows dropped, rows of the whole toolpath)."""
+    (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
+    rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
     dropped = {}
@@ -365,8 +365,8 @@ def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, 
                 settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, plan_check: bool = True,
                 progress=None, **search) -> SetupPlan:
     """Setups one at a time, each placed for the cut rows still open and cutting those it
-    makes feasible (with ``plan_check``, those of them one plan cuts: :func:`plannable_rows`;
-    the rest stay open), until every row is covered, ``count`` setups are made, or a new
+    makes feasible (with ``plan_check``, those of them one continuous choice reaches:
+    :func:`plannable_rows`; the rest stay open), until every row is covered, ``count`` setups are made, or a new
     setup would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
     started = time.perf_counter()
     open_rows = cut_rows(toolpath)
@@ -382,8 +382,9 @@ def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, 
             break
         setups.append(Setup(placement, covered))
         open_rows = np.setdiff1d(open_rows, covered)
+    still_open = set(open_rows.tolist())
     return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,
-                     {row: r for row, r in cut_off.items() if row in set(open_rows.tolist())})
+                     {row: r for row, r in cut_off.items() if row in still_open})
 
 
 def setup_file(machine_ref: str, name: str, placement: Placement, note: str = "") -> str:

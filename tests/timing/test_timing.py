@@ -295,3 +295,27 @@ def test_ompl_searches_where_the_straight_configuration_edge_fails(seed):
     dense = np.concatenate([space.dense(a, b) for a, b in zip(configs[:-1], configs[1:])])
     poses, al = poses_of(dense)
     assert evaluate_constraints(seed, poses, al[:, None]).feasible.all()
+
+
+def test_a_positioning_move_into_the_other_working_mode_is_refused_naming_what_was_tried(seed, monkeypatch):
+    """The rest pose turned to torsion +45 deg (the rest's -45 mirrored) is feasible at alpha
+    70 deg in the other working mode only: no move from rest reaches it without a
+    singularity, and the refusal says what was tried, OMPL's search first."""
+    import importlib
+    from pmcam.errors import RefusedError
+    from pmcam.resolve import ResolutionSettings
+    from pmcam.rest import rest_actuators
+    monkeypatch.setattr(importlib.import_module("pmcam.timing.planner"), "PLAN_SECONDS", 0.5)
+    positioning = importlib.import_module("pmcam.timing.positioning").positioning
+    target = np.array(seed.rest_pose, dtype=float)
+    target[5] = np.radians(45.0 - 84.0)
+    alpha = np.radians(70.0)
+    q = inverse_kinematics(seed.geometry, target[None], np.array([[alpha]])).actuators[0, 0]
+    with pytest.raises(RefusedError) as refused:
+        positioning(seed, rest_actuators(seed), seed.rest_pose, seed.rest_alpha, q, target, alpha,
+                    TimingSettings(), ResolutionSettings(), "the positioning move from rest to row 1")
+    assert str(refused.value) == (
+        "the positioning move from rest to row 1 leaves the workspace in joint space, and no path through "
+        "feasible states joins its ends: OMPL's search of the configuration space found none in 0.5 s, nor does "
+        "a path straight in position, tilt and torsion, directly or by one via pose, with the centre limb turned "
+        "where the legs meet")
