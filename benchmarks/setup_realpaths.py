@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from pmcam.rest import load_machine
-from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, find_setups, verify
+from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, verify
+from pmcam.setups import find_setups
 from pmcam.resolve import ResolutionSettings
 from pmcam.toolpath import read_toolpath
 

@@ -61,7 +61,8 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     from pmcam.io import atomic_output, write_json
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
-    from pmcam.setup import Bounds, find_setups, machine_reference, setup_file
+    from pmcam.setup import Bounds, machine_reference, setup_file
+    from pmcam.setups import find_setups
     from pmcam.toolpath import read_toolpath, write_csv
 
     from .format import format_ranges

@@ -17,8 +17,8 @@ import numpy as np
 from .inputs import InputOptions
 from .io import write_json
 from .report import check_report, plan_report, refusal_reason
-from .resolve import PathPoses, ResolutionSettings, StateSpace, resolve, search_rows
-from .resolve.diagnostics import feasible_rows
+from .resolve import PathPoses, ResolutionSettings, StateSpace, resolve
+from .resolve.diagnostics import check_rows
 
 
 @dataclass(frozen=True)
@@ -66,11 +66,9 @@ def run_check(toolpath_path, options: CheckOptions, progress=None) -> CheckOutco
     if resolution is not None and not options.all_rows:
         rows = resolution.infeasible
     else:
-        space, finest = StateSpace(machine, path, settings), StateSpace(machine, path, settings.finest(machine.geometry.r))
-        rows = np.arange(len(toolpath))
-        if not options.all_rows:          # rows shown feasible on a sparser grid need no full search
-            rows = rows[~feasible_rows(space, settings, rows)]
-        rows = search_rows(space, rows, finest, lambda f: hear(start + (1 - start) * f))
+        # (rows shown feasible on a sparser grid need no full search, unless every row is asked for)
+        rows = check_rows(StateSpace(machine, path, settings), settings, np.arange(len(toolpath)),
+                          screen=not options.all_rows, progress=lambda f: hear(start + (1 - start) * f))
     hear(1.0)
     report = check_report(machine, toolpath, rows, all_rows=options.all_rows)
     if resolution is not None:

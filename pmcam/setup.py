@@ -1,5 +1,5 @@
 """Workpiece placement (``pmcam setup``): where a part sits on the machine so that its toolpath
-can be cut, and the setups a toolpath needs when one placement cannot hold it all.
+can be cut.
 
 A placement is six numbers q = (cx, cy, cz, yaw, tx, ty): the bounding-box centre c of the
 toolpath's cut rows (workpiece frame) goes to (cx, cy, cz) in the base frame, the part first
@@ -14,10 +14,9 @@ resolution's (a proof for those rows: their states are states of the full grid),
 it misses credited with up to half a row by how near it comes (its largest normalised
 margin), ties broken by the smallest of their best dexterities. The best few placements are
 then checked on every cut row as ``pmcam check`` checks rows, and ranked by the rows
-feasible, then the least dexterity, then the mean. :func:`find_setups` repeats the search on
-the rows still open, one setup at a time, each keeping the rows one continuous choice
-reaches (the moves between its runs are left to ``pmcam plan``), until every row the
-machine can reach is covered.
+feasible, then the least dexterity, then the mean.
+
+Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`.
 """
 
 from __future__ import annotations
@@ -34,9 +33,8 @@ import numpy as np
 from .frames import transforms_to_poses
 from .machine import Machine
 from .parallel import mapper
-from .resolve import PathPoses, ResolutionSettings, StateSpace, search_rows
-from .resolve.diagnostics import feasible_rows
-from .resolve.results import RowReport
+from .resolve import PathPoses, ResolutionSettings, StateSpace
+from .resolve.diagnostics import check_rows, feasible_rows
 from .toolpath import Toolpath
 
 #: The search's sparse grid, as a multiple of the resolution's steps.
@@ -201,13 +199,14 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     path = PathPoses(placed, sub)
     space = StateSpace(placed, path, settings)
     order = np.arange(len(sub))
-    feasible = feasible_rows(space, settings, order)
     reports = []
     if detail:
-        reports = search_rows(space, order[~feasible], StateSpace(placed, path, settings.finest(placed.geometry.r)))
+        reports = check_rows(space, settings, order)
+        feasible = np.ones(len(sub), dtype=bool)
         for r in reports:
             feasible[r.row] = r.feasible
     else:
+        feasible = feasible_rows(space, settings, order)
         todo = order[~feasible]
         feasible[todo] = np.isfinite(_best_dexterity(placed, sub.take(todo), settings, modes)) if len(todo) else []
     best = _best_dexterity(placed, sub.take(np.flatnonzero(feasible)), _sparse(settings),
@@ -281,110 +280,6 @@ def _energy_of(energy, fixed, free, x):
     q = fixed.copy()
     q[free] = x
     return energy(q)
-
-
-@dataclass
-class Setup:
-    """One setup: its placement and the rows (of the whole toolpath) it cuts."""
-    placement: Placement
-    rows: np.ndarray
-
-
-@dataclass
-class SetupPlan:
-    setups: list
-    unreachable: np.ndarray          # cut rows no setup could reach
-    seconds: float
-    last: Placement | None = None    # the last search's placement (its reports cover ``unreachable``)
-    cut_off: dict = field(default_factory=dict)   # row -> RowReport: feasible, but no plan reached it
-
-
-#: Resolutions of a setup's rows, each dropping what the last one could not follow.
-PLAN_ROUNDS = 4
-
-
-def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings = ResolutionSettings()):
-    """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one continuous
-    choice reaches: the setup's toolpath (:meth:`Toolpath.linked`: runs of consecutive rows,
-    each entered and left backed off the machine's retract along the tool axis) resolved as
-    ``pmcam plan`` resolves it, round by round (PLAN_ROUNDS), each round dropping from
-    ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
-    then backs off before it and comes back after it, and both sides may plan), else the
-    rows the choice fails (a back-off the choice fails drops the row it backs off from);
-    before each round, the run ends the tool cannot back off from at all
-    (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
-    rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
-    from .resolve import resolve
-    rows = np.asarray(rows, dtype=int)
-    dropped = {}
-    for _ in range(PLAN_ROUNDS):
-        rows = _backing_off(machine, toolpath, rows, settings, dropped)
-        if not len(rows):
-            break
-        sub, origin, _ = toolpath.linked(rows, machine.retract)
-        resolution = resolve(machine, sub, settings, compare=False)
-        if resolution.ok:
-            break
-        reports = {int(r.row): r for r in resolution.infeasible}
-        closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
-        bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
-        if not len(bad):
-            break
-        for i in bad:
-            row = int(origin[i])
-            dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
-                            RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
-        rows = np.setdiff1d(rows, origin[bad])
-    return rows, [dropped[r] for r in sorted(dropped)]
-
-
-def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):
-    """``rows`` less the ends of runs the tool cannot back off from (the backed-off pose
-    infeasible on its own), run by run inwards until every back-off is feasible; each row
-    dropped goes to ``dropped`` (row -> the RowReport of its back-off, constraints named
-    "back-off: ...")."""
-    while len(rows):
-        sub, origin, backed = toolpath.linked(rows, machine.retract)
-        at = np.flatnonzero(backed)
-        path = PathPoses(machine, sub)
-        space = StateSpace(machine, path, settings)
-        ok = feasible_rows(space, settings, at)
-        reports = search_rows(space, at[~ok], StateSpace(machine, path, settings.finest(machine.geometry.r)))
-        failed = [r for r in reports if not r.feasible]
-        if not failed:
-            return rows
-        for r in failed:                # (the row is feasible: its back-off is not)
-            dropped[int(origin[r.row])] = dataclasses.replace(
-                r, row=int(origin[r.row]), feasible=True,
-                violations=[{**v, "constraint": f"back-off: {v['constraint']}"} for v in r.violations])
-        rows = np.setdiff1d(rows, [origin[r.row] for r in failed])
-    return rows
-
-
-def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,
-                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, plan_check: bool = True,
-                progress=None, **search) -> SetupPlan:
-    """Setups one at a time, each placed for the cut rows still open and cutting those it
-    makes feasible (with ``plan_check``, those of them one continuous choice reaches:
-    :func:`plannable_rows`; the rest stay open), until every row is covered, ``count`` setups are made, or a new
-    setup would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
-    started = time.perf_counter()
-    open_rows = cut_rows(toolpath)
-    setups, placement, cut_off = [], None, {}
-    while len(open_rows) and (count is None or len(setups) < count):
-        placement = find_placement(machine, toolpath, open_rows, bounds, settings, progress=progress, **search)
-        covered = open_rows[placement.feasible]
-        if plan_check and len(covered):
-            covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
-                                              covered, settings)
-            cut_off.update((r.row, r) for r in dropped)
-        if len(covered) < min_rows:
-            break
-        setups.append(Setup(placement, covered))
-        open_rows = np.setdiff1d(open_rows, covered)
-    still_open = set(open_rows.tolist())
-    return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,
-                     {row: r for row, r in cut_off.items() if row in still_open})
 
 
 def setup_file(machine_ref: str, name: str, placement: Placement, note: str = "") -> str:

@@ -108,7 +108,7 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     two rows of the passage to another setup."""
     from pmcam.inputs import InputOptions
     from pmcam.resolve import resolve
-    from pmcam.setup import plannable_rows
+    from pmcam.setups import plannable_rows
     (tmp_path / "jump.csv").write_text(JUMP_ROWS)
     (tmp_path / "setup.toml").write_text(
         f'inherits = "{SAMPLES / "seed-dm-tilted-tool.toml"}"\nname = "boat-setup-1"\n[workpiece]\n'
@@ -147,7 +147,7 @@ def test_a_run_ends_only_where_the_tool_can_back_off(seed, tmp_path):
     axis from its last three leaves the workspace (L4's stroke), so the run ends three
     rows sooner, and those rows' reports name the back-off's binding constraint."""
     from pmcam.resolve import ResolutionSettings
-    from pmcam.setup import _backing_off
+    from pmcam.setups import _backing_off
     toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
     dropped = {}
     kept = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)

@@ -94,6 +94,18 @@ def search_rows(space: StateSpace, rows, finer: StateSpace | None = None, progre
     return out
 
 
+def check_rows(space: StateSpace, settings: ResolutionSettings, rows, screen: bool = True,
+               progress=None) -> list[RowReport]:
+    """``pmcam check``'s search of toolpath rows (0-based): the reports of the rows that the
+    sparser grids do not prove feasible (with ``screen``; else of every row), each searched
+    on ``settings``' grid, then on its finest where it misses by little (:func:`search_rows`)."""
+    rows = np.asarray(rows, dtype=int)
+    if screen:
+        rows = rows[~feasible_rows(space, settings, rows)]
+    finest = StateSpace(space.machine, space.path, settings.finest(space.machine.geometry.r))
+    return search_rows(space, rows, finest, progress)
+
+
 def _search(space: StateSpace, rows: np.ndarray, hear) -> list[RowReport]:
     path = space.path
     machine_mode = constraints.machine_mode(space.machine)
