@@ -11,7 +11,7 @@ edge is valid where the states interpolated along it (positions and tilt and tor
 linearly, phi and alpha the short way round, as OMPL interpolates) at most
 ``MOTION_STEP_R * r`` apart (rotations weighted by the platform radius r) are all valid:
 one batch of constraint evaluations per edge. Where the straight edge from start to goal
-is valid it is the path; else OMPL's RRT-Connect finds one, its
+is valid it is the path; else OMPL's RRT-Connect (its range RANGE_R * r) finds one, its
 simplifier shortens and smooths it (``simplifyMax``: to completion, not for a time), and
 the path is timed on points between its corners. OMPL's generator is seeded afresh before every move, so the same move is planned
 the same way whatever was planned before it in the process (a batch, a test run).
@@ -39,6 +39,12 @@ PLAN_SECONDS = 10.0
 MOTION_STEP_R, COARSE_FIRST, TIMING_STEP_R = 1 / 200, 16, 1 / 50
 #: The searched box reaches this share of the link length c beyond the move's ends.
 BOX_MARGIN_C = 0.5
+#: RRT-Connect's range (the longest step its trees take), in platform radii r. OMPL's
+#: default, a fifth of the space's extent (1.7, or 3.4 r, on the boat's first move), steps over
+#: the narrow passages of real parts' moves: of the 22 moves (not straight) of the setups
+#: of the NX variable axis and the tilted LinuxCNC boat, it found 14 within 10 s each, a
+#: range of 2 r 18, a range of r all 22 (in 1 to 9 s).
+RANGE_R = 1.0
 
 def _ompl():
     """ompl's base, geometric and util modules, its generator seeded afresh with SEED.
@@ -125,7 +131,9 @@ class _Space:
         self.setup.getSpaceInformation().setMotionValidator(Motion(self.setup.getSpaceInformation()))
         self.start, self.goal = self.state(start), self.state(goal)
         self.setup.setStartAndGoalStates(self.start, self.goal)
-        self.setup.setPlanner(og.RRTConnect(self.setup.getSpaceInformation()))
+        planner = og.RRTConnect(self.setup.getSpaceInformation())
+        planner.setRange(RANGE_R * r)
+        self.setup.setPlanner(planner)
 
     def state(self, config: np.ndarray):
         s = self.space.allocState()
