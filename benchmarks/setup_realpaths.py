@@ -1,14 +1,15 @@
 """Issue 15: `pmcam setup` on the four real toolpaths of ../shared/realpaths, on seed-dm with
 the straight tool and with the tool at 35 deg (samples/seed-dm-tilted-tool.toml).
 
-Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan]``. Prints, per
-file and tool: the share of cut rows feasible with the part's centre at (0, 0, 2.1) dm and no
-turn, with the best single placement (and its search time), the best placement of a search that
-counts either working mode as the issue's reference model did (to compare the searches; a plan
-can use only the rest's mode), and the setups that cover every reachable row (each holding the rows
-one plan reaches); with ``--plan`` each setup is then planned as ``pmcam plan -m SETUP.toml`` would
-plan it, and the refusals are printed with their reasons. Targets: each single-setup search within 60 s on the 2-core machine; shares
-at least those the issue measured with a reference search.
+Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan]``.
+Prints, per file and tool: the share of cut rows feasible with the part's centre at
+(0, 0, 2.1) dm and no turn, with the best single placement (and its search time), the best
+placement of a search that counts either working mode as the issue's reference model did
+(to compare the searches; a plan can use only the rest's mode), and the setups that cover
+every reachable row (each holding the rows one continuous choice reaches); with ``--plan``
+each setup is then planned as ``pmcam plan -m SETUP.toml`` would plan it, and the refusals
+are printed with their reasons. Targets: each single-setup search within 60 s on the
+2-core machine; shares at least those the issue measured with a reference search.
 """
 
 import argparse

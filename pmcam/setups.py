@@ -101,19 +101,19 @@ def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: Resolutio
 
 
 def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,
-                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, plan_check: bool = True,
-                progress=None, **search) -> SetupPlan:
-    """Setups one at a time, each placed for the cut rows still open and cutting those it
-    makes feasible (with ``plan_check``, those of them one continuous choice reaches:
-    :func:`plannable_rows`; the rest stay open), until every row is covered, ``count`` setups are made, or a new
-    setup would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
+                settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, progress=None,
+                **search) -> SetupPlan:
+    """Setups one at a time, each placed for the cut rows still open and cutting those of the
+    rows it makes feasible that one continuous choice reaches (:func:`plannable_rows`; the
+    rest stay open), until every row is covered, ``count`` setups are made, or a new setup
+    would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
     started = time.perf_counter()
     open_rows = cut_rows(toolpath)
     setups, placement, cut_off = [], None, {}
     while len(open_rows) and (count is None or len(setups) < count):
         placement = find_placement(machine, toolpath, open_rows, bounds, settings, progress=progress, **search)
         covered = open_rows[placement.feasible]
-        if plan_check and len(covered):
+        if len(covered):
             covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
                                               covered, settings)
             cut_off.update((r.row, r) for r in dropped)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..frames import zyz_to_matrix
 from ..machine import LENGTH_UNITS_M, Machine
 
 
@@ -41,21 +42,26 @@ class Toolpath:
         """The toolpath of the given rows (0-based, in order), with a rapid (positioning) move
         to the first row of each run of consecutive rows after the first."""
         rows = np.asarray(rows, dtype=int)
-
-        def pick(a):
-            return None if a is None else np.asarray(a)[rows]
-        rapid = pick(self.rapid).astype(bool)
+        rapid = np.asarray(self.rapid, dtype=bool)[rows]
         rapid[1:] |= np.diff(rows) != 1
-        return replace(self, positions=pick(self.positions), axes=pick(self.axes), euler=pick(self.euler),
-                       torsion=pick(self.torsion), feed=pick(self.feed), rapid=rapid, lines=pick(self.lines))
+        return self._picked(rows, rapid)
+
+    def _picked(self, index, rapid, positions=None) -> "Toolpath":
+        """The rows at ``index`` (m,) with the rapid flags ``rapid`` (m,) and, where given,
+        ``positions`` (m, 3) instead of theirs."""
+        def pick(a):
+            return None if a is None else np.asarray(a)[index]
+        return replace(self, positions=pick(self.positions) if positions is None else positions,
+                       axes=pick(self.axes), euler=pick(self.euler), torsion=pick(self.torsion),
+                       feed=pick(self.feed), rapid=rapid, lines=pick(self.lines))
 
     def tool_axes(self) -> np.ndarray:
         """(n, 3) unit tool axes, workpiece frame (the third column of the ZYZ rotation where
         the rows give full poses)."""
         if self.axes is not None:
             return np.asarray(self.axes)
-        phi, theta = np.asarray(self.euler)[:, 0], np.asarray(self.euler)[:, 1]
-        return np.stack([np.cos(phi) * np.sin(theta), np.sin(phi) * np.sin(theta), np.cos(theta)], axis=1)
+        euler = np.asarray(self.euler)
+        return zyz_to_matrix(euler[:, 0], euler[:, 1], euler[:, 2])[:, :, 2]
 
     def linked(self, rows, retract: float) -> tuple["Toolpath", np.ndarray, np.ndarray]:
         """The toolpath of the given rows (0-based, in order) cut in runs of consecutive rows,
@@ -76,16 +82,11 @@ class Toolpath:
         origin[entry], origin[exit_] = rows[starts], rows[ends - 1]
         backed = np.zeros(len(origin), dtype=bool)
         backed[entry] = backed[exit_] = True
-
-        def pick(a):
-            return None if a is None else np.asarray(a)[origin]
-        positions = pick(self.positions).astype(float)
+        positions = np.asarray(self.positions, dtype=float)[origin]
         positions[backed] += retract * self.tool_axes()[origin[backed]]
         rapid = np.zeros(len(origin), dtype=bool)
         rapid[entry] = True
-        return (replace(self, positions=positions, axes=pick(self.axes), euler=pick(self.euler),
-                        torsion=pick(self.torsion), feed=pick(self.feed), rapid=rapid, lines=pick(self.lines)),
-                origin, backed)
+        return self._picked(origin, rapid, positions), origin, backed
 
     @classmethod
     def of_tool_frames(cls, source: str, positions: np.ndarray, euler: np.ndarray) -> "Toolpath":
