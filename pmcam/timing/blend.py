@@ -120,6 +120,19 @@ def inside_windows(s, s_corner, half) -> np.ndarray:
     return near < -1e-12 * np.maximum(half[k], 1e-300)
 
 
+def _nearest_direction(a, d, u) -> np.ndarray:
+    """The t in [0, 1] where a + t d (directions, (..., 3)) makes the least angle with the
+    unit u (..., 3): where the line meets the plane through u and the normal of the line's
+    own plane (the foot of the perpendicular from u onto the chord is not that point: it
+    lies up to a third of a degree off along a 36 deg turn). 0 where d vanishes."""
+    n = np.cross(a, a + d)
+    across = np.einsum("...i,...i->...", np.cross(d, u), n)
+    along = np.einsum("...i,...i->...", np.cross(a, u), n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(np.abs(across) > 1e-300, -along / across, 0.0)
+    return np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0)
+
+
 def polyline_deviation(positions, axes, lo: int, hi: int, rows, tcp, axis,
                        tolerances=(1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """Deviations of TCP positions tcp (m, 3) and tool axes axis (m, 3) (workpiece frame)
@@ -147,7 +160,7 @@ def polyline_deviation(positions, axes, lo: int, hi: int, rows, tcp, axis,
         x = tcp[c0:c1, None, :]
         u = (axis[c0:c1] / np.linalg.norm(axis[c0:c1], axis=1)[:, None])[:, None, :]
         t_pos = np.clip(np.einsum("mwi,mwi->mw", x - pa, d) / np.maximum(np.einsum("mwi,mwi->mw", d, d), 1e-300), 0, 1)
-        t_ang = np.clip(np.einsum("mwi,mwi->mw", u - aa, da) / np.maximum(np.einsum("mwi,mwi->mw", da, da), 1e-300), 0, 1)
+        t_ang = _nearest_direction(aa, da, u)
         best = np.full(t_pos.shape, np.inf)
         dist_best, ang_best = np.empty(t_pos.shape), np.empty(t_pos.shape)
         for share in MEASURE_SHARES:

@@ -66,6 +66,41 @@ def test_where_the_tcp_stands_still_the_axis_is_measured_against_the_nearest_pro
     np.testing.assert_allclose(ang, [0.0, 0.0, 3.0], atol=1e-6)
 
 
+def test_an_axis_on_a_wide_turn_between_two_rows_is_on_the_programmed_sweep():
+    """The TCP standing still while the axis turns 36 deg in one row: every axis of the
+    sweep between the two rows' axes (the geodesic the interpolation follows) deviates by
+    0, wherever along it; one lifted 0.2 deg off the sweep's plane by 0.2 deg. (The
+    chord's foot of the perpendicular measured 0.34 deg a quarter of the way along.)"""
+    positions = np.zeros((2, 3))
+    axes = np.array([[0.0, 0.0, 1.0], [np.sin(np.radians(36.0)), 0.0, np.cos(np.radians(36.0))]])
+    along = np.radians([0.0, 9.0, 18.0, 27.0, 36.0, 9.0])
+    lift = np.radians([0.0, 0.0, 0.0, 0.0, 0.0, 0.2])
+    axis = np.column_stack([np.sin(along) * np.cos(lift), np.sin(lift), np.cos(along) * np.cos(lift)])
+    dev, ang = polyline_deviation(positions, axes, 0, 2, np.linspace(0.0, 1.0, 6), np.zeros((6, 3)), axis,
+                                  (1e-3, 0.1))
+    np.testing.assert_allclose(dev, 0.0, atol=1e-15)
+    np.testing.assert_allclose(ang, [0.0, 0.0, 0.0, 0.0, 0.0, 0.2], atol=1e-5)   # arccos near 1
+
+
+def test_a_wide_turn_on_the_spot_plans_within_the_angle_tolerance(tmp_path, seed):
+    """A line, then the tool axis turning 30 deg in one row with the TCP still, then a line
+    on: planned (it was refused, "the tool axis by 0.198 deg"), and on every cutting output
+    sample the axis within --angle-tolerance of the programmed sweep."""
+    def axis(tx, ty):
+        v = np.array([np.sin(np.radians(ty)), -np.sin(np.radians(tx)), 1.0])
+        return v / np.linalg.norm(v)
+    rows = [(x, 0.0, 2.0, *axis(0.0, 30.0)) for x in np.linspace(-0.1, 0.0, 21)]
+    rows += [(0.0, y, 2.0, *axis(40.0, 30.0)) for y in np.linspace(0.0, 0.1, 21)]
+    path = tmp_path / "turn.csv"
+    np.savetxt(path, np.array(rows), fmt="%.9f", delimiter=",", header="x,y,z,i,j,k", comments="")
+    tp = read_toolpath(path, seed)
+    res = resolve(seed, tp, compare=False)
+    timing = time_plan(seed, tp, res)
+    (dev, ang), _ = _output_deviation(seed, tp, res, timing)
+    assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
+    assert timing.max_axis_deviation <= TimingSettings().angle_tolerance
+
+
 def test_corner_rows_are_the_rows_where_the_chords_turn():
     rows = zigzag([30.0, 90.0, 5.0])
     q = np.column_stack([rows, np.zeros((len(rows), 4))])
