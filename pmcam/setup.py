@@ -11,9 +11,8 @@ The search (:func:`find_placement`) is scipy's differential evolution over the m
 ``[setup]`` bounds (narrowed by the caller), seeded for reproducibility. It scores a placement
 on a sample of the cut rows: the share of them feasible on a grid four times sparser than the
 resolution's (a proof for those rows: their states are states of the full grid), each row
-counted by a smooth step of its largest normalised margin (a row missed by little counts
-up to a half, one feasible by little a half and more), ties broken by the smallest of
-their best dexterities. The best few placements are
+it misses credited with up to half a row by how near it comes (its largest normalised
+margin), ties broken by the smallest of their best dexterities. The best few placements are
 then checked on every cut row as ``pmcam check`` checks rows, and ranked by the rows
 feasible, then the least dexterity, then the mean.
 
@@ -137,28 +136,25 @@ def _either(modes: str) -> bool:
     return modes == "either"
 
 
-#: The search counts a row by a smooth step of its normalised margin m (the largest of its
-#: states' worst margins): 1 - ROW_STEP * exp(-m / ROW_SCALE) where a state is feasible
-#: (m >= 0), ROW_STEP * exp(m / ROW_SCALE) where none is. Placements that make as many rows
-#: feasible are ordered by how near the misses come and how deep the others sit, so that the
-#: search moves across the plateaus of the count, and a row feasible by a hair counts less
-#: than one well inside (margins of interest are a few hundredths).
-ROW_STEP = 0.5
-ROW_SCALE = 0.02
+#: The search's credit for a row it misses by a normalised margin m < 0 is
+#: NEAR_MISS_CREDIT * exp(m / NEAR_MISS_SCALE) (a feasible row counts 1): placements that
+#: make as many rows feasible are ordered by how near the rest come, so that the search
+#: moves across the plateaus of the count. Margins of misses are a few hundredths.
+NEAR_MISS_CREDIT = 0.5
+NEAR_MISS_SCALE = 0.02
 
 
 def score(q, machine: Machine, sample: Toolpath, centre, tilt_max: float, settings: ResolutionSettings,
           modes: str = "rest") -> float:
-    """The search's energy (lower is better): minus the sample's share on the sparse grid
-    (in ``modes``), each row counted by its smooth step (ROW_STEP), less a tie-break below
-    half a row's worth by the least best dexterity of the feasible rows."""
+    """The search's energy (lower is better): minus the sample's feasible share on the sparse
+    grid (in ``modes``) with the near misses' credit, less a tie-break below one row's
+    worth by the least best dexterity."""
     placed = machine.with_workpiece(placement_transform(q, centre, tilt_max))
     best, margin = _rows_on_grid(placed, sample, settings, modes)
     ok = np.isfinite(best)
-    depth = np.clip(np.abs(margin), 0.0, 50 * ROW_SCALE) / ROW_SCALE
-    counted = np.where(ok, 1.0 - ROW_STEP * np.exp(-depth), ROW_STEP * np.exp(-depth)).sum()
+    near = NEAR_MISS_CREDIT * np.exp(np.clip(margin[~ok], -50 * NEAR_MISS_SCALE, 0.0) / NEAR_MISS_SCALE).sum()
     tie = float(np.clip(best[ok].min(), 0.0, 0.999)) if ok.any() else 0.0
-    return -(counted + 0.5 * tie) / len(sample)
+    return -(ok.sum() + near + 0.5 * tie) / len(sample)
 
 
 @dataclass

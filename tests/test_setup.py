@@ -12,8 +12,7 @@ from pmcam.errors import MachineFileError
 from pmcam.inputs import InputOptions
 from pmcam.machine import read_machine
 from pmcam.resolve import ResolutionSettings
-from pmcam.setup import (ROW_SCALE, ROW_STEP, Bounds, _rows_on_grid, _sparse, bounding_centre, cut_rows, find_placement,
-                         placement_transform, score, setup_file, verify)
+from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, setup_file, verify
 from pmcam.toolpath import read_toolpath
 from pmcam_cli.main import cli
 
@@ -56,26 +55,6 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     assert check.infeasible == 0                                   # pmcam check agrees, row by row
     again = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
-
-
-def test_of_two_placements_that_hold_every_row_the_search_prefers_the_one_they_sit_deeper_in(seed):
-    """Every sampled helix row is feasible at both placements, but at the second (turned
-    30 deg) their margins are larger: its energy is lower by more than the dexterity
-    tie-break could make it (half a row's worth), as each row counts by its smooth step."""
-    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
-    rows = cut_rows(toolpath)[::8]
-    sample, centre, sparse = toolpath.take(rows), bounding_centre(toolpath, rows), _sparse(ResolutionSettings())
-    shallow, deep = np.array([0.0, 0.0, 2.15, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 2.03, 30.0, 0.0, 0.0])
-    margins = []
-    for q in (shallow, deep):
-        best, margin = _rows_on_grid(seed.with_workpiece(placement_transform(q, centre, 30.0)), sample, sparse, "rest")
-        assert np.isfinite(best).all()
-        margins.append(margin)
-    assert np.median(margins[1]) > np.median(margins[0]) + 0.005
-    energy = [score(q, seed, sample, centre, 30.0, sparse) for q in (shallow, deep)]
-    assert energy[1] < energy[0] - 0.5 / len(rows)
-    expected = -(1.0 - ROW_STEP * np.exp(-np.minimum(margins[1], 50 * ROW_SCALE) / ROW_SCALE)).sum() / len(rows)
-    assert expected - 0.5 / len(rows) <= energy[1] <= expected
 
 
 def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches(seed):
