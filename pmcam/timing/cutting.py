@@ -15,6 +15,7 @@ settings); rows 0-based; n samples of the segment, k spline points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,9 @@ SPLINE_POINTS_PER_R = 50
 DENSIFY_ROUNDS = 8
 #: Check points per interval in a window, within GRADED_REACH half-lengths of one, elsewhere 1.
 WINDOW_CHECKS, GRADED_CHECKS, GRADED_REACH = 16, 2, 4.0
+#: Rounds of halving the windows whose timed output samples stray beyond a tolerance (the
+#: check points between the spline points held it, the samples between those did not).
+SAMPLE_ROUNDS = 3
 
 
 def feed_per_second(toolpath: Toolpath, lo: int, hi: int, settings: TimingSettings, machine: Machine) -> np.ndarray:
@@ -197,16 +201,18 @@ class _Cut:
         dev[~fk.converged] = np.inf
         return tcp, dev, ang
 
-    def sampled_deviation(self, samples, s_corner, half) -> tuple[float, float]:
-        """The largest TCP and tool-axis deviations of the output samples inside the windows
-        (forward kinematics at every one; elsewhere the spline follows the programmed
-        poses it was measured against), a chunk of samples at a time."""
+    def sampled_deviation(self, samples, s_corner, half):
+        """The output samples inside the windows (forward kinematics at every one; elsewhere
+        the spline follows the programmed poses it was measured against), a chunk of samples
+        at a time: the largest TCP and tool-axis deviations, each window's largest score
+        (deviation / tolerance, the larger of the two; (len(s_corner),)) and the fractional
+        row of the sample that scores worst (NaN where no sample is inside a window)."""
+        worst, scores, row_worst = [0.0, 0.0], np.zeros(len(s_corner)), (0.0, math.nan)
         if len(s_corner) == 0:
-            return 0.0, 0.0
+            return worst[0], worst[1], scores, row_worst[1]
         local = np.arange(len(self.s_all), dtype=float)
         span_lo = self.lo + np.interp(s_corner - half, self.s_all, local)
         span_hi = self.lo + np.interp(s_corner + half, self.s_all, local)
-        worst = [0.0, 0.0]
         for a, b in store.chunks(0, len(samples.t)):
             row = np.asarray(samples.row[a:b])
             k = np.searchsorted(span_lo, row, side="right") - 1
@@ -216,7 +222,12 @@ class _Cut:
             guess = np.asarray(self.resolution.poses[np.floor(row[inside]).astype(int)])
             _, dev, ang = self.deviation(np.asarray(samples.position[a:b])[inside], guess, row[inside])
             worst = [max(worst[0], float(dev.max())), max(worst[1], float(ang.max()))]
-        return worst[0], worst[1]
+            score = np.maximum(dev / self.tolerance, ang / self.angle_tolerance)
+            np.maximum.at(scores, k[inside], score)
+            i = int(np.argmax(score))
+            if score[i] > row_worst[0]:
+                row_worst = (float(score[i]), float(row[inside][i]))
+        return worst[0], worst[1], scores, row_worst[1]
 
 
 def _arc_length(pts: _SplinePoints, interval, tcp) -> np.ndarray:
@@ -251,13 +262,40 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
     Corners are blended (:mod:`pmcam.timing.blend`): a window that breaks the TCP or the
     angle tolerance is halved, down to the smallest worth blending, then the machine stops there.
     Elsewhere, wherever the spline strays beyond the tolerances, the programmed pose is
-    inserted."""
+    inserted. The output samples inside the windows are measured once timed; a window
+    where one strays is halved and the cut fitted and timed again (SAMPLE_ROUNDS)."""
     cut = _Cut(machine, toolpath, resolution, lo, hi, settings, entry)
     s_all = cut.s_all
     rows_c, turns = corner_rows(resolution.actuators, lo, hi)
     s_c = s_all[rows_c - lo]
     half, floor = window_half_lengths(s_c, turns, (s_all[0], s_all[-1]), settings.tolerance,
                                       settings.angle_tolerance, machine.geometry.r, cut.spacing)
+    for _ in range(SAMPLE_ROUNDS + 1):
+        pts, stops, windows, interval, tcp, devs, inserted = _fit(cut, s_c, rows_c, half, floor, settings)
+        sigma = _arc_length(pts, interval, tcp)
+        timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings, stops=stops)
+        dev_out, ang_out, scores, row = cut.sampled_deviation(timed.samples, *windows)
+        if not (scores > 1.0).any():
+            break
+        blended = np.flatnonzero(half > 0)[scores > 1.0]
+        half[blended] /= 2
+        half[blended[half[blended] < floor[blended]]] = 0.0
+    else:
+        raise RefusedError(f"near row {int(np.ceil(row)) + 1} the timed path leaves the programmed one by "
+                           f"{dev_out:.3g}, the tool axis by {ang_out:.3g} deg (tolerances {settings.tolerance:g}, "
+                           f"--angle-tolerance {settings.angle_tolerance:g}) even after halving its blends "
+                           f"{SAMPLE_ROUNDS} times")
+    dev, ang = devs[:, 0].max(initial=0.0), devs[:, 1].max(initial=0.0)
+    return CutTiming(timed, max(float(dev), dev_out), max(float(ang), ang_out),
+                     inserted, len(windows[0]), len(stops))
+
+
+def _fit(cut: _Cut, s_c, rows_c, half, floor, settings: TimingSettings):
+    """Fit the spline points of a cut to the tolerances (:func:`time_cut`): windows that
+    break one halved in place in ``half`` (to a stop below ``floor``), programmed poses
+    inserted where the spline strays elsewhere. Returns the points, the stops among them,
+    the windows (corners' s, half-lengths) blended, the check points' intervals, TCPs and
+    deviations, and the number of poses inserted."""
     extra = np.zeros(0)
     tol, ang_tol = settings.tolerance, settings.angle_tolerance
     for _ in range(BLEND_ROUNDS + DENSIFY_ROUNDS):
@@ -268,7 +306,7 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
         score = (devs / [tol, ang_tol, tol]).max(axis=1)
         bad = score > 1.0
         if not bad.any():
-            break
+            return pts, stops, windows, interval, tcp, devs, len(extra)
         # a bad check point near a window halves it (a blend that fails at its floor
         # becomes a stop); elsewhere the programmed pose is inserted where it is worst
         k = np.clip(np.searchsorted(s_c, s_chk[bad]), 0, max(len(s_c) - 1, 0))
@@ -286,11 +324,4 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
                 if sc > worst.get(interval[i], (0.0, 0))[0]:
                     worst[interval[i]] = (sc, i)
             extra = np.concatenate([extra, s_chk[[i for _, i in worst.values()]]])
-    else:
-        raise _stray(pts, interval, s_chk, score, devs, settings)
-    sigma = _arc_length(pts, interval, tcp)
-    timed = time_path(machine, pts.s, pts.q, sigma, pts.feed, pts.rows, settings, stops=stops)
-    dev_out, ang_out = cut.sampled_deviation(timed.samples, *windows)
-    dev, ang = devs[:, 0].max(initial=0.0), devs[:, 1].max(initial=0.0)
-    return CutTiming(timed, max(float(dev), dev_out), max(float(ang), ang_out),
-                     len(extra), len(windows[0]), len(stops))
+    raise _stray(pts, interval, s_chk, score, devs, settings)

@@ -158,6 +158,39 @@ def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
     assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
 
 
+@pytest.fixture
+def blind_checks(monkeypatch):
+    """The spline's check points report no deviation, so that only the timed output
+    samples are measured (on a cut where the check points miss a straying window)."""
+    from pmcam.timing import cutting
+    measure = cutting._Cut.measure
+
+    def blind(self, *args):
+        s_chk, interval, tcp, devs = measure(self, *args)
+        return s_chk, interval, tcp, np.zeros_like(devs)
+    monkeypatch.setattr(cutting._Cut, "measure", blind)
+    return monkeypatch
+
+
+def test_a_blend_whose_timed_samples_stray_is_halved_and_timed_again(tmp_path, seed, blind_checks):
+    """Three 45 deg corners with the first windows kept whole: their timed samples leave
+    the polyline by 0.00107 near the third corner (the interval ending at row 119), beyond the
+    tolerance. With no round to halve them the cut is refused there; with them, every
+    output sample ends within the tolerance, the corners still blended."""
+    from pmcam.errors import RefusedError
+    from pmcam.timing import cutting
+    blind_checks.setattr(cutting, "SAMPLE_ROUNDS", 0)
+    with pytest.raises(RefusedError, match=r"^near row 119 the timed path leaves the programmed one by 0\.00107, "
+                                           r"the tool axis by .* even after halving its blends 0 times$"):
+        planned(tmp_path, seed, [45.0] * 3)
+    blind_checks.setattr(cutting, "SAMPLE_ROUNDS", 3)
+    tp, res, timing = planned(tmp_path, seed, [45.0] * 3)
+    (dev, ang), _ = _output_deviation(seed, tp, res, timing)
+    assert (timing.blends, timing.stops) == (3, 0)
+    assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
+    assert timing.max_tcp_deviation == pytest.approx(dev.max(), rel=1e-9)
+
+
 def test_blends_walked_in_chunks_are_the_blends_walked_whole(tmp_path, seed):
     """Corner rows, blend windows and every output sample are the same with every array
     on disk and walked seven rows at a time."""
