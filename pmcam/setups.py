@@ -53,7 +53,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
-    before each round, the run ends the tool cannot back off from at all
+    where the choice goes through, the rows where it changes branch and the tool cannot
+    back off or come back (:func:`_stuck_switches`); before each round, the run ends the tool cannot back off from at all
     (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
     rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from .resolve import resolve
@@ -66,18 +67,45 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
         sub, origin, _ = toolpath.linked(rows, machine.retract)
         resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
-            break
-        reports = {int(r.row): r for r in resolution.infeasible}
-        closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
-        bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
-        if not len(bad):
-            break
+            bad, reports = _stuck_switches(machine, resolution, settings)
+            if not len(bad):
+                break
+        else:
+            reports = {int(r.row): r for r in resolution.infeasible}
+            closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
+            bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
+            if not len(bad):
+                break
         for i in bad:
             row = int(origin[i])
             dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
                             RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
         rows = np.setdiff1d(rows, origin[bad])
     return rows, [dropped[r] for r in sorted(dropped)]
+
+
+def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
+    """The rows (of the resolved path) where it changes branch and the tool cannot back off
+    or come back along its axis (:func:`pmcam.timing.reconfigure.legs`), and their
+    RowReports (the row is feasible; "reconfiguration: the tool cannot back off" or "...
+    come back"): dropped, the run splits there, and the split's own back-offs, rows of the
+    linked path, are resolved like any."""
+    from .timing import TimingSettings
+    from .timing.reconfigure import legs
+    bad, reports = [], {}
+    for seg in resolution.segments:
+        if seg.entry is None:
+            continue
+        lo = seg.lo
+        arrive = (resolution.actuators[lo], resolution.poses[lo], resolution.alpha[lo])
+        leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
+        stuck = legs(machine, arrive, leave, TimingSettings(), settings)[2]
+        if stuck:
+            bad.append(lo)
+            reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0,
+                                    [{"constraint": f"reconfiguration: the tool cannot {stuck}", "value": None,
+                                      "limit": None}])
+    return np.array(bad, dtype=int), reports
 
 
 def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):

@@ -130,6 +130,27 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     assert resolve(machine, linked, compare=False).ok
 
 
+def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
+    """The six-axis swing changes branch at row 44 (1-based). With a retract of 0.05 the
+    tool backs off there; with 0.16 it cannot (pmcam plan refuses the reconfiguration), and
+    the setups' check names that row, feasible, with the leg that fails, so that the run
+    splits there."""
+    from pmcam.resolve import ResolutionSettings, resolve
+    from pmcam.setups import _stuck_switches
+    from pmcam.timing import time_plan
+    from pmcam.errors import RefusedError
+    toolpath = read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed)
+    for retract, stuck in ((0.05, []), (0.16, [43])):
+        machine = seed.with_retract(retract)
+        resolution = resolve(machine, toolpath, compare=False)
+        assert resolution.ok and resolution.reconfigurations == [43]
+        rows, reports = _stuck_switches(machine, resolution, ResolutionSettings())
+        assert rows.tolist() == stuck
+    assert reports[43].feasible and reports[43].violations[0]["constraint"] == "reconfiguration: the tool cannot back off"
+    with pytest.raises(RefusedError, match="^the reconfiguration at row 44: the tool cannot back off 0.16 "):
+        time_plan(machine, toolpath, resolution)
+
+
 def line(path, length=3.0, n=121):
     """A five-axis line along x at z 2, the tool tilted 30 deg: longer than the workspace."""
     x = np.linspace(-length / 2, length / 2, n)
