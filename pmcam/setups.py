@@ -54,8 +54,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
     where the choice goes through, the rows where it changes branch and the tool cannot
-    back off or come back (:func:`_stuck_switches`); before each round, the run ends the tool cannot back off from at all
-    (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
+    back off or come back (:func:`_stuck_switches`); before each round, the run ends the
+    tool cannot back off from at all (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
     rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
@@ -68,14 +68,12 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
         resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
             bad, reports = _stuck_switches(machine, resolution, settings)
-            if not len(bad):
-                break
         else:
             reports = {int(r.row): r for r in resolution.infeasible}
             closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
             bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
-            if not len(bad):
-                break
+        if not len(bad):
+            break
         for i in bad:
             row = int(origin[i])
             dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
