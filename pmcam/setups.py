@@ -97,7 +97,7 @@ def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
         lo = seg.lo
         arrive = (resolution.actuators[lo], resolution.poses[lo], resolution.alpha[lo])
         leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
-        stuck = legs(machine, arrive, leave, TimingSettings(), settings)[2]
+        stuck = legs(machine, arrive, leave, TimingSettings(), settings)[-1]
         if stuck:
             bad.append(lo)
             reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0,

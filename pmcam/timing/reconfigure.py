@@ -44,8 +44,9 @@ class RetractPlane:
 def legs(machine: Machine, arrive, leave, settings: TimingSettings, resolution_settings: ResolutionSettings):
     """The back-off from ``arrive`` and the come-back to ``leave`` (each (actuators (7,),
     pose (6,), alpha)) of a reconfiguration, straight along the tool axis by the machine's
-    retract, each checked by forward kinematics: (off, on, None), or (off, on, "back off"
-    or "come back") naming the first leg that leaves the workspace."""
+    retract, each checked by forward kinematics: (off, on, the backed-off poses (up_a,
+    up_b), None), or with "back off" or "come back" last, naming the first leg that leaves
+    the workspace."""
     step = max(1, int(round(settings.check_step * settings.rate)))
     (_, pose_a, alpha_a), (_, pose_b, alpha_b) = arrive, leave
     pose_a, pose_b = np.asarray(pose_a, dtype=float), np.asarray(pose_b, dtype=float)
@@ -54,8 +55,8 @@ def legs(machine: Machine, arrive, leave, settings: TimingSettings, resolution_s
     on = pose_path_move(machine, up_b, None, pose_b, alpha_b, settings, resolution_settings)
     for leg, what, ends in ((off, "back off", (pose_a, up_a)), (on, "come back", (up_b, pose_b))):
         if leg is None or not check_move(machine, leg.samples, *ends, step)[0]:
-            return off, on, what
-    return off, on, None
+            return off, on, (up_a, up_b), what
+    return off, on, (up_a, up_b), None
 
 
 def reconfiguration(machine: Machine, arrive, leave, settings: TimingSettings,
@@ -66,14 +67,11 @@ def reconfiguration(machine: Machine, arrive, leave, settings: TimingSettings,
     and acceleration-limited duration (s). Refused, naming ``label``, where the tool
     cannot back off or approach within the workspace or no move joins the branches."""
     retract = machine.retract
-    (_, pose_a, _), (_, pose_b, _) = arrive, leave
-    pose_a, pose_b = np.asarray(pose_a, dtype=float), np.asarray(pose_b, dtype=float)
-    off, on, stuck = legs(machine, arrive, leave, settings, resolution_settings)
+    off, on, (up_a, up_b), stuck = legs(machine, arrive, leave, settings, resolution_settings)
     if stuck:
         raise RefusedError(f"{label}: the tool cannot {stuck} {retract:g} along its axis within the "
                            "workspace (a smaller retract, --retract, may)")
-    up_a, up_b = machine.backed_off(pose_a, retract), machine.backed_off(pose_b, retract)
-    tcp, axis = machine.tool_frames(pose_a[None])
+    tcp, axis = machine.tool_frames(np.asarray(arrive[1], dtype=float)[None])
     plane = RetractPlane(machine, tcp[0], axis[0], retract)
     alpha_a, alpha_b = off.alpha_ends[1], on.alpha_ends[0]
     q_a, q_b = off.samples.position[-1], on.samples.position[0]
