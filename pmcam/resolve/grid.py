@@ -127,11 +127,7 @@ class StateSpace:
         for a, b in store.chunks(0, len(positions)):
             used |= self.limited_poses(positions[a:b], rotations[a:b],
                                        None if pinned is None else pinned[a:b], self.taus)[1].any(axis=0)
-        some = bool(used.any())
-        if not some:
-            used[len(self.taus) // 2] = True      # evaluate something, so reports have values
-        arc, circular = used_arc(used)
-        return arc, circular, some
+        return _arc_of(used)
 
     def grid(self, positions, rotations, pinned=None, arc=None, modes: bool = False) -> StateGrid:
         """Evaluate knots (K) on the state grid. States outside the tilt or torsion limit
@@ -141,9 +137,14 @@ class StateSpace:
         belong to (by default these knots' own). ``modes``: keep each state's working mode
         and its margin without the mode's constraint (for row diagnostics)."""
         k, m = len(positions), len(self.alphas)
-        cells, circular, some = arc if arc is not None else self.tau_arc(positions, rotations, pinned)
+        if arc is None:     # these knots' own arc, from the poses at every torsion (computed once)
+            poses, keep = self.limited_poses(positions, rotations, pinned, self.taus)
+            cells, circular, some = _arc_of(keep.any(axis=0))
+            poses, keep = poses[:, cells], keep[:, cells]
+        else:
+            cells, circular, some = arc
+            poses, keep = self.limited_poses(positions, rotations, pinned, self.taus[cells])
         taus = self.taus[cells]
-        poses, keep = self.limited_poses(positions, rotations, pinned, taus)
         if not some:
             keep[:] = True                       # (the one cell of tau_arc's fallback)
         kk, jj = np.nonzero(keep)
@@ -168,6 +169,17 @@ class StateSpace:
             grid.either, grid.mode = worst.copy(), np.zeros(worst.shape, dtype=np.int8)
             grid.either[kk, jj], grid.mode[kk, jj] = values[2], values[3]
         return grid
+
+
+def _arc_of(used: np.ndarray):
+    """(cells, circular, some) of :meth:`StateSpace.tau_arc` from the torsion cells (p,)
+    some knot may use."""
+    some = bool(used.any())
+    if not some:
+        used = used.copy()
+        used[len(used) // 2] = True      # evaluate something, so reports have values
+    arc, circular = used_arc(used)
+    return arc, circular, some
 
 
 def used_arc(used: np.ndarray):
