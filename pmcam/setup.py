@@ -12,9 +12,14 @@ The search (:func:`find_placement`) is scipy's differential evolution over the m
 on a sample of the cut rows: the share of them feasible on a grid four times sparser than the
 resolution's (a proof for those rows: their states are states of the full grid), each row
 it misses credited with up to half a row by how near it comes (its largest normalised
-margin), ties broken by the smallest of their best dexterities. The best few placements are
-then checked on every cut row as ``pmcam check`` checks rows, and ranked by the rows
-feasible, then the least dexterity, then the mean.
+margin), ties broken by the smallest of their best dexterities, and the share corrected by
+:class:`OrientationBound`: the rows whose tool orientation alone the tilt and torsion limits
+allow, counted on every row in closed form (the sample estimates only the rows that fail by
+their position). The search starts from the turns of the part that the bound allows most
+rows at (a search over the turn alone, without inverse kinematics), the positions spread
+over their box. The best few placements are then checked on every cut row as ``pmcam
+check`` checks rows, and ranked by the rows feasible, then the least dexterity, then the
+mean.
 
 Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`.
 """
@@ -34,6 +39,7 @@ from .frames import transforms_to_poses
 from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace
+from .resolve.settings import ANGLE_SLACK
 from .resolve.diagnostics import check_rows, feasible_rows
 from .toolpath import Toolpath
 
@@ -136,6 +142,45 @@ def _either(modes: str) -> bool:
     return modes == "either"
 
 
+class OrientationBound:
+    """The rows whose tool orientation alone the tilt and torsion limits allow, at some
+    torsion of the sparse grid (the grid's own prune: no row outside it is feasible there),
+    for any turn of the part, without inverse kinematics.
+
+    ``rotations`` (n, 3, 3) are the rows' tool frames in the workpiece frame (untwisted for
+    five-axis input, the file's for six-axis); the platform's rotation at tool torsion tau
+    is ``R_part @ rotations @ Rz(tau) @ M^T`` (M the tool's rotation in the platform), its
+    tilt and torsion read off in closed form (``frames``: tilt = theta, torsion = phi + psi).
+    """
+
+    def __init__(self, machine: Machine, rotations: np.ndarray, taus: np.ndarray):
+        self.rotations = np.asarray(rotations, dtype=float)
+        c, s = np.cos(taus), np.sin(taus)
+        rz = np.zeros((len(taus), 3, 3))
+        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
+        self.turns = rz @ machine.tool_in_platform[:3, :3].T      # (t, 3, 3)
+        self.tilt_max = machine.tilt_max + ANGLE_SLACK
+        self.torsion_max = machine.torsion_max + ANGLE_SLACK
+
+    @classmethod
+    def of(cls, machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> "OrientationBound | None":
+        """The bound for every row of ``toolpath`` on ``settings``' torsion grid; None where
+        the file pins some torsion (five-axis input with a torsion column)."""
+        path = PathPoses(machine, toolpath)
+        if path.pinned is not None and not np.isnan(path.pinned[:]).all():
+            return None
+        space = StateSpace(machine, path, settings)
+        return cls(machine, path.rotations[:], space.taus)
+
+    def allowed(self, part_rotation: np.ndarray, rows=slice(None)) -> np.ndarray:
+        """(len(rows),) True where some torsion keeps the tilt and torsion limits with the
+        part turned by ``part_rotation`` (3, 3)."""
+        r = np.einsum("ij,njk,tkl->ntil", part_rotation, self.rotations[rows], self.turns, optimize=True)
+        tilt = np.arctan2(np.hypot(r[..., 0, 2], r[..., 1, 2]), r[..., 2, 2])
+        tors = np.arctan2(r[..., 1, 0] - r[..., 0, 1], r[..., 0, 0] + r[..., 1, 1])
+        return ((tilt <= self.tilt_max) & (np.abs(tors) <= self.torsion_max)).any(axis=1)
+
+
 #: The search's credit for a row it misses by a normalised margin m < 0 is
 #: NEAR_MISS_CREDIT * exp(m / NEAR_MISS_SCALE) (a feasible row counts 1): placements that
 #: make as many rows feasible are ordered by how near the rest come, so that the search
@@ -145,16 +190,28 @@ NEAR_MISS_SCALE = 0.02
 
 
 def score(q, machine: Machine, sample: Toolpath, centre, tilt_max: float, settings: ResolutionSettings,
-          modes: str = "rest") -> float:
+          modes: str = "rest", bound: OrientationBound | None = None, picked=None) -> float:
     """The search's energy (lower is better): minus the sample's feasible share on the sparse
     grid (in ``modes``) with the near misses' credit, less a tie-break below one row's
-    worth by the least best dexterity."""
-    placed = machine.with_workpiece(placement_transform(q, centre, tilt_max))
+    worth by the least best dexterity. With ``bound`` (an :class:`OrientationBound` of
+    every row asked about, ``picked`` the sample's indices among them) the share is
+    corrected by the bound as a control variate: plus the share of all rows whose
+    orientation the limits allow, less that share in the sample. That is the sample's
+    estimate of the rows that fail by their position alone, and the exact count of those
+    that fail by their orientation (an unbiased estimate of the share, and a far better one
+    where the orientation binds: the tilt and torsion limits leave 70 to 80 % of a real
+    part's rows at most turns of it, and the sample sees a few rows of the difference)."""
+    transform = placement_transform(q, centre, tilt_max)
+    placed = machine.with_workpiece(transform)
     best, margin = _rows_on_grid(placed, sample, settings, modes)
     ok = np.isfinite(best)
     near = NEAR_MISS_CREDIT * np.exp(np.clip(margin[~ok], -50 * NEAR_MISS_SCALE, 0.0) / NEAR_MISS_SCALE).sum()
     tie = float(np.clip(best[ok].min(), 0.0, 0.999)) if ok.any() else 0.0
-    return -(ok.sum() + near + 0.5 * tie) / len(sample)
+    correction = 0.0
+    if bound is not None:
+        allowed = bound.allowed(transform[:3, :3])
+        correction = float(allowed.mean() - allowed[picked].mean())
+    return -(ok.sum() + near + 0.5 * tie) / len(sample) - correction
 
 
 @dataclass
@@ -220,7 +277,8 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
                    settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 64, seed: int = 0,
                    evaluations: int = 2000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
-                   candidates: int = 3, popsize: int = 16, modes: str = "rest", progress=None) -> Placement:
+                   candidates: int = 3, popsize: int = 16, modes: str = "rest", orientation: bool = True,
+                   progress=None) -> Placement:
     """The best placement for ``rows`` (default: every cut row) within ``bounds`` (module
     docstring). ``evaluations`` bounds the search (the same seed and evaluations, the same
     placement); ``seconds``, where given, stops it sooner on a slow machine, at the price of
@@ -234,9 +292,12 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
     bounds = bounds or Bounds.of(machine)
     centre = bounding_centre(toolpath, rows)
-    picked = rows[np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))]
+    where = np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))
+    picked = rows[where]
+    sparse = _sparse(settings)
+    bound = OrientationBound.of(machine, toolpath.take(rows), sparse) if orientation else None
     energy = functools.partial(score, machine=machine, sample=toolpath.take(picked), centre=centre,
-                               tilt_max=bounds.tilt_max, settings=_sparse(settings), modes=modes)
+                               tilt_max=bounds.tilt_max, settings=sparse, modes=modes, bound=bound, picked=where)
     free = bounds.high > bounds.low
     fixed = bounds.low.copy()
 
@@ -260,12 +321,18 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
             progress(min(done[0], evaluations), evaluations)
         return seconds is not None and time.perf_counter() - started > seconds
     if free.any():
+        box = list(zip(bounds.low[free], bounds.high[free]))
         with mapper(jobs, scheduler) as pool:
-            result = differential_evolution(objective, list(zip(bounds.low[free], bounds.high[free])), popsize=popsize,
+            init = _first_population(per_generation, box, seed)
+            if bound is not None:
+                turned = _turns(bound, centre, bounds, fixed, free, per_generation, seed)
+                if turned is not None:
+                    init[:, int(free[:3].sum()):] = turned[:per_generation]
+            result = differential_evolution(objective, box, popsize=popsize,
                                             maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
-                                            init="sobol", updating="deferred", workers=pool.map, callback=stop,
+                                            init=init, updating="deferred", workers=pool.map, callback=stop,
                                             x0=start[free])
-        order = np.argsort(result.population_energies)
+            order = np.argsort(result.population_energies, kind="stable")
         tops = [full(result.population[i]) for i in order[:candidates]] + [start]
     else:
         tops = [fixed]
@@ -274,6 +341,46 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
                   for q in tops]
         tops = [max(ranked, key=lambda p: p.rank()).q]
     return verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings)
+
+
+def _first_population(size: int, box, seed: int) -> np.ndarray:
+    """A scrambled Sobol population (size, len(box)) over the box, as scipy's own start."""
+    from scipy.stats import qmc
+    unit = qmc.Sobol(len(box), scramble=True, seed=seed).random(size)
+    low, high = np.array(box, dtype=float).T
+    return low + unit * (high - low)
+
+
+def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: int, seed: int):
+    """The turns of the part (the free ones of yaw, tx, ty) that the tilt and torsion limits
+    allow the most rows at, best first: the final population of a search over them alone
+    by :class:`OrientationBound` (no inverse kinematics: a millisecond or so an
+    evaluation); None where no turn is free."""
+    from scipy.optimize import differential_evolution
+    turn = free.copy()
+    turn[:3] = False
+    if not turn.any():
+        return None
+    n = len(bound.rotations)
+    rows = np.unique(np.linspace(0, n - 1, min(n, TURN_ROWS)).round().astype(int))
+    energy = functools.partial(_turn_energy, bound, centre, bounds.tilt_max, fixed, turn, rows)
+    result = differential_evolution(energy, list(zip(bounds.low[turn], bounds.high[turn])),
+                                    popsize=max(1, size // int(turn.sum())),
+                                    maxiter=TURN_GENERATIONS, seed=seed, polish=False, tol=0.0, atol=0.0,
+                                    init="sobol", updating="deferred")
+    return result.population[np.argsort(result.population_energies, kind="stable")]
+
+
+#: Generations of the search over the part's turn alone (:func:`_turns`), and the rows
+#: (spread along the path) it counts at most.
+TURN_GENERATIONS = 20
+TURN_ROWS = 1024
+
+
+def _turn_energy(bound: OrientationBound, centre, tilt_max: float, fixed, turn, rows, x) -> float:
+    q = fixed.copy()
+    q[turn] = x
+    return -float(bound.allowed(placement_transform(q, centre, tilt_max)[:3, :3], rows).mean())
 
 
 def _energy_of(energy, fixed, free, x):

@@ -12,6 +12,7 @@ from pmcam.errors import MachineFileError
 from pmcam.inputs import InputOptions
 from pmcam.machine import read_machine
 from pmcam.resolve import ResolutionSettings
+from pmcam.rest import load_machine
 from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, setup_file, verify
 from pmcam.toolpath import read_toolpath
 from pmcam_cli.main import cli
@@ -79,6 +80,34 @@ def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches
     with pytest.raises(ValueError, match="modes must be 'rest' or 'either', got 'both'"):
         find_placement(seed, toolpath, rows, fixed, modes="both", **FAST)
 
+
+def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
+    """The bound's closed-form tilt and torsion are the grid's: at random turns of the part,
+    with the straight tool and with the tilted one, it allows exactly the rows at which the
+    grid evaluates some state; and with every row in the sample the score's correction is 0."""
+    from pmcam.resolve import PathPoses, StateSpace
+    from pmcam.setup import OrientationBound, _sparse, score
+    rng = np.random.default_rng(3)
+    for machine_ref in ("seed", str(SAMPLES / "seed-dm-tilted-tool.toml")):
+        machine = load_machine(machine_ref)
+        toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", machine)
+        rows = cut_rows(toolpath)[::3]
+        sub, centre = toolpath.take(rows), bounding_centre(toolpath, rows)
+        settings = _sparse(ResolutionSettings())
+        bound = OrientationBound.of(machine, sub, settings)
+        allowed = []
+        for q in rng.uniform([0, 0, 2.0, -180, -60, -60], [0, 0, 2.0, 180, 60, 60], (6, 6)):
+            transform = placement_transform(q, centre, 60.0)
+            placed = machine.with_workpiece(transform)
+            path = PathPoses(placed, sub)
+            space = StateSpace(placed, path, settings)
+            _, ok = space.limited_poses(path.positions[:], path.rotations[:], None, space.taus)
+            np.testing.assert_array_equal(bound.allowed(transform[:3, :3]), ok.any(axis=1))
+            allowed.append(ok.any(axis=1).mean())
+            every = np.arange(len(rows))
+            assert score(q, machine, sub, centre, 60.0, settings, bound=bound, picked=every) == \
+                score(q, machine, sub, centre, 60.0, settings)
+        assert 0.0 < min(allowed) < max(allowed)                   # the turns bind here, some rows only
 
 
 JUMP_ROWS = """x,y,z,i,j,k,motion
