@@ -18,8 +18,9 @@ allow, counted on every row in closed form (the sample estimates only the rows t
 their position). The search starts from the turns of the part that the bound allows most
 rows at (a search over the turn alone, without inverse kinematics), the positions spread
 over their box. The best few placements are then checked on every cut row as ``pmcam
-check`` checks rows, and ranked by the rows feasible, then the least dexterity, then the
-mean.
+check`` checks rows, and ranked by the rows feasible, then (among those that hold every
+row) whether one continuous choice reaches them all, as a setup's rows are resolved
+(:func:`pmcam.setups.plannable_rows`), then the least dexterity, then the mean.
 
 Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`.
 """
@@ -226,6 +227,7 @@ class Placement:
     min_dexterity: float
     mean_dexterity: float
     reports: list = field(default_factory=list)     # the infeasible rows' RowReports
+    continuous: bool | None = None     # one continuous choice reaches every row (None: not asked)
 
     @property
     def share(self) -> float:
@@ -240,7 +242,9 @@ class Placement:
         return float((self.feasible.sum() + other) / len(self.feasible)) if len(self.feasible) else 0.0
 
     def rank(self) -> tuple:
-        return (int(self.feasible.sum()), self.min_dexterity, self.mean_dexterity)
+        """The issue's order: the rows feasible, then (where every row is) whether one
+        continuous choice reaches them all, then the least and the mean dexterity."""
+        return (int(self.feasible.sum()), bool(self.continuous), self.min_dexterity, self.mean_dexterity)
 
 
 def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings,
@@ -339,8 +343,18 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     if len(tops) > 1:
         ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False, modes=modes)
                   for q in tops]
-        tops = [max(ranked, key=lambda p: p.rank()).q]
-    return verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings)
+        whole = [p for p in ranked if p.feasible.all()]
+        if len(whole) > 1:          # the next key: one continuous choice through the whole path
+            from .setups import plannable_rows
+            for p in whole:
+                placed = machine.with_workpiece(p.workpiece_in_base)
+                p.continuous = len(plannable_rows(placed, toolpath, rows, settings)[0]) == len(rows)
+        winner = max(ranked, key=lambda p: p.rank())
+        tops, continuous = [winner.q], winner.continuous
+    else:
+        continuous = None
+    return dataclasses.replace(verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings),
+                               continuous=continuous)
 
 
 def _first_population(size: int, box, seed: int) -> np.ndarray:

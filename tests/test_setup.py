@@ -47,6 +47,7 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     assert (~find_placement(seed, toolpath, bounds=Bounds(moved, moved, 30.0), **FAST).feasible).sum() > 100
     found = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
     assert found.feasible.all() and len(found.feasible) == len(rows)
+    assert found.continuous is True       # both candidates held every row: the next key was asked
     written = tmp_path / "back.toml"
     written.write_text(setup_file("seed", "back", found))
     back = read_machine(written)
@@ -56,6 +57,17 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     assert check.infeasible == 0                                   # pmcam check agrees, row by row
     again = find_placement(away, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
+
+
+def test_placements_rank_by_rows_then_one_continuous_choice_then_dexterity():
+    from pmcam.setup import Placement
+    every, most = np.ones(10, dtype=bool), np.r_[np.ones(9, dtype=bool), False]
+
+    def placement(feasible, continuous, least):
+        return Placement(np.zeros(6), np.eye(4), np.arange(10), feasible, least, least, continuous=continuous)
+    ranked = sorted([placement(most, None, 0.9), placement(every, False, 0.8), placement(every, True, 0.3),
+                     placement(every, True, 0.5)], key=Placement.rank, reverse=True)
+    assert [(p.continuous, p.min_dexterity) for p in ranked] == [(True, 0.5), (True, 0.3), (False, 0.8), (None, 0.9)]
 
 
 def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches(seed):
