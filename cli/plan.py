@@ -55,7 +55,7 @@ def _print_report(outcome, toolpath: str, objective: str) -> None:
 @click.option("--setup", "setup", type=click.Choice(["auto"]), default=None,
               help="Place the workpiece first (as pmcam setup, one setup), write the placement as "
                    "TOOLPATH-setup.toml beside the log, and plan with it.")
-@click.option("--setup-evaluations", type=click.IntRange(min=50), default=2000, show_default=True,
+@click.option("--setup-evaluations", type=click.IntRange(min=50), default=3000, show_default=True,
               help="Placements --setup auto may try.")
 @click.pass_context
 def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, layout_path, setup, setup_evaluations,

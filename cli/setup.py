@@ -39,8 +39,9 @@ def _count(ctx, param, value):
 @click.option("--yaw", callback=_pair, metavar="MIN,MAX", help="Rotation about the base z axis, deg.")
 @click.option("--tilt-max", type=click.FloatRange(min=0, max=90), default=None, help="Largest tilt of the part, deg (0: none).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the search (same seed, same result).")
-@click.option("--evaluations", type=click.IntRange(min=50), default=2000, show_default=True,
-              help="Placements the search tries per setup (the same seed and count, the same result).")
+@click.option("--evaluations", type=click.IntRange(min=50), default=3000, show_default=True,
+              help="Placements the search tries per setup, two thirds of them scored by the peripheral "
+                   "limbs alone (the same seed and count, the same result).")
 @click.option("--seconds", type=click.FloatRange(min=1), default=None,
               help="Stop each setup's search after so long (then the result depends on the machine's speed).")
 @click.option("--sample", type=click.IntRange(min=8), default=64, show_default=True,

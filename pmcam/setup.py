@@ -15,9 +15,12 @@ it misses credited with up to half a row by how near it comes (its largest norma
 margin), ties broken by the smallest of their best dexterities, and the share corrected by
 :class:`OrientationBound`: the rows whose tool orientation alone the tilt and torsion limits
 allow, counted on every row in closed form (the sample estimates only the rows that fail by
-their position). The search starts from the turns of the part that the bound allows most
-rows at (a search over the turn alone, without inverse kinematics), the positions spread
-over their box. The best few placements are then checked on every cut row as ``pmcam
+their position). The search runs in three stages, each starting from the last one's
+population: over the turn of the part alone, by the bound (no inverse kinematics, the
+positions spread over their box); then over everything, two thirds of the evaluations,
+by the share of 256 rows that the alpha-free constraints allow (the peripheral limbs:
+a sixth of the grid's work, and within a point of the feasible share on most parts),
+corrected by the bound; then by the score above. The best few placements are then checked on every cut row as ``pmcam
 check`` checks rows, and ranked by the rows feasible, then (among those that hold every
 row) whether one continuous choice reaches them all, as a setup's rows are resolved
 (:func:`pmcam.setups.plannable_rows`), then the least dexterity, then the mean.
@@ -40,6 +43,7 @@ from .frames import transforms_to_poses
 from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace
+from .resolve.grid import worst_of_free
 from .resolve.settings import ANGLE_SLACK
 from .resolve.diagnostics import check_rows, feasible_rows
 from .toolpath import Toolpath
@@ -182,6 +186,31 @@ class OrientationBound:
         return ((tilt <= self.tilt_max) & (np.abs(tors) <= self.torsion_max)).any(axis=1)
 
 
+def _free_rows(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> np.ndarray:
+    """(n,) True where some torsion of the grid keeps the tilt and torsion limits and every
+    alpha-free constraint (the grid's prune before it evaluates states in full: the
+    peripheral limbs alone, no centre limb and no dexterity); a bound on the rows feasible."""
+    path = PathPoses(machine, toolpath)
+    space = StateSpace(machine, path, settings)
+    poses, keep = space.limited_poses(path.positions[:], path.rotations[:],
+                                      None if path.pinned is None else path.pinned[:], space.taus)
+    kk, jj = np.nonzero(keep)
+    ok = np.zeros(keep.shape, dtype=bool)
+    ok[kk, jj] = worst_of_free(machine, poses[kk, jj]) >= 0
+    return ok.any(axis=1)
+
+
+def screen_score(q, machine: Machine, middle: Toolpath, centre, tilt_max: float, settings: ResolutionSettings,
+                 bound: OrientationBound, in_bound) -> float:
+    """The first search's energy: minus the share of the ``middle`` sample (the bound's rows
+    ``in_bound``) that :func:`_free_rows` allows, corrected by the bound on every row as
+    :func:`score` corrects its sample's share."""
+    transform = placement_transform(q, centre, tilt_max)
+    allowed = bound.allowed(transform[:3, :3])
+    free = _free_rows(machine.with_workpiece(transform), middle, settings)
+    return -float(free.mean() + allowed.mean() - allowed[in_bound].mean())
+
+
 #: The search's credit for a row it misses by a normalised margin m < 0 is
 #: NEAR_MISS_CREDIT * exp(m / NEAR_MISS_SCALE) (a feasible row counts 1): placements that
 #: make as many rows feasible are ordered by how near the rest come, so that the search
@@ -280,8 +309,8 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
 
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
                    settings: ResolutionSettings = ResolutionSettings(), *, sample: int = 64, seed: int = 0,
-                   evaluations: int = 2000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
-                   candidates: int = 3, popsize: int = 16, modes: str = "rest", orientation: bool = True,
+                   evaluations: int = 3000, seconds: float | None = None, jobs: int = 1, scheduler: str | None = None,
+                   candidates: int = 3, popsize: int = 16, modes: str = "rest", staged: bool = True,
                    progress=None) -> Placement:
     """The best placement for ``rows`` (default: every cut row) within ``bounds`` (module
     docstring). ``evaluations`` bounds the search (the same seed and evaluations, the same
@@ -296,10 +325,10 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
     bounds = bounds or Bounds.of(machine)
     centre = bounding_centre(toolpath, rows)
-    where = np.unique(np.linspace(0, len(rows) - 1, min(sample, len(rows))).round().astype(int))
+    where = _spread(len(rows), sample)
     picked = rows[where]
     sparse = _sparse(settings)
-    bound = OrientationBound.of(machine, toolpath.take(rows), sparse) if orientation else None
+    bound = OrientationBound.of(machine, toolpath.take(rows), sparse) if staged else None
     energy = functools.partial(score, machine=machine, sample=toolpath.take(picked), centre=centre,
                                tilt_max=bounds.tilt_max, settings=sparse, modes=modes, bound=bound, picked=where)
     free = bounds.high > bounds.low
@@ -313,7 +342,8 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
     started = time.perf_counter()
     # scipy's Sobol start rounds the population up to a power of two
     per_generation = 2 ** math.ceil(math.log2(max(2, popsize * int(free.sum()))))
-    generations = max(1, evaluations // max(per_generation, 1) - 1)
+    screened = round(evaluations * SCREEN_SHARE) if bound is not None else 0
+    generations = max(1, (evaluations - screened) // max(per_generation, 1) - 1)
     # the part centred over the machine's axis at the paper's mid height, untilted: a start
     # the search keeps among its candidates, so that it never ends below it
     start = np.clip([0.0, 0.0, 2.1 * machine.geometry.c / 2.0, 0.0, 0.0, 0.0], bounds.low, bounds.high)
@@ -326,17 +356,24 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         return seconds is not None and time.perf_counter() - started > seconds
     if free.any():
         box = list(zip(bounds.low[free], bounds.high[free]))
+        common = dict(seed=seed, polish=False, tol=0.0, atol=0.0, updating="deferred", callback=stop)
         with mapper(jobs, scheduler) as pool:
-            init = _first_population(per_generation, box, seed)
+            population, first = _first_population(per_generation, box, seed), start[free]
             if bound is not None:
                 turned = _turns(bound, centre, bounds, fixed, free, per_generation, seed)
                 if turned is not None:
-                    init[:, int(free[:3].sum()):] = turned[:per_generation]
-            result = differential_evolution(objective, box, popsize=popsize,
-                                            maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
-                                            init=init, updating="deferred", workers=pool.map, callback=stop,
-                                            x0=start[free])
-            order = np.argsort(result.population_energies, kind="stable")
+                    population[:, int(free[:3].sum()):] = turned[:per_generation]
+                in_bound = _spread(len(rows), MIDDLE_ROWS)
+                screen = functools.partial(screen_score, machine=machine, middle=toolpath.take(rows[in_bound]),
+                                           centre=centre, tilt_max=bounds.tilt_max, settings=sparse, bound=bound,
+                                           in_bound=in_bound)
+                population = differential_evolution(
+                    functools.partial(_energy_of, screen, fixed, free), box, init=population, x0=first,
+                    maxiter=max(1, screened // per_generation - 1), workers=pool.map, **common).population
+                first = None
+            result = differential_evolution(objective, box, maxiter=generations, init=population, x0=first,
+                                            workers=pool.map, **common)
+        order = np.argsort(result.population_energies, kind="stable")
         tops = [full(result.population[i]) for i in order[:candidates]] + [start]
     else:
         tops = [fixed]
@@ -357,6 +394,17 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
                                continuous=continuous)
 
 
+def _spread(n: int, count: int) -> np.ndarray:
+    """Indices of ``count`` (at most n) of n rows spread evenly along them, ends included."""
+    return np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int))
+
+
+#: The share of the evaluations that the first search spends (on :func:`screen_score`),
+#: and the rows of its sample at most.
+SCREEN_SHARE = 2 / 3
+MIDDLE_ROWS = 256
+
+
 def _first_population(size: int, box, seed: int) -> np.ndarray:
     """A scrambled Sobol population (size, len(box)) over the box, as scipy's own start."""
     from scipy.stats import qmc
@@ -375,8 +423,7 @@ def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: i
     turn[:3] = False
     if not turn.any():
         return None
-    n = len(bound.rotations)
-    rows = np.unique(np.linspace(0, n - 1, min(n, TURN_ROWS)).round().astype(int))
+    rows = _spread(len(bound.rotations), TURN_ROWS)
     energy = functools.partial(_turn_energy, bound, centre, bounds.tilt_max, fixed, turn, rows)
     result = differential_evolution(energy, list(zip(bounds.low[turn], bounds.high[turn])),
                                     popsize=max(1, size // int(turn.sum())),

@@ -96,9 +96,11 @@ def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches
 def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
     """The bound's closed-form tilt and torsion are the grid's: at random turns of the part,
     with the straight tool and with the tilted one, it allows exactly the rows at which the
-    grid evaluates some state; and with every row in the sample the score's correction is 0."""
+    grid evaluates some state; the rows the alpha-free constraints allow lie within those
+    and hold every feasible row; and with every row in the sample the score's correction
+    is 0."""
     from pmcam.resolve import PathPoses, StateSpace
-    from pmcam.setup import OrientationBound, _sparse, score
+    from pmcam.setup import OrientationBound, _free_rows, _rows_on_grid, _sparse, score
     rng = np.random.default_rng(3)
     for machine_ref in ("seed", str(SAMPLES / "seed-dm-tilted-tool.toml")):
         machine = load_machine(machine_ref)
@@ -107,7 +109,7 @@ def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
         sub, centre = toolpath.take(rows), bounding_centre(toolpath, rows)
         settings = _sparse(ResolutionSettings())
         bound = OrientationBound.of(machine, sub, settings)
-        allowed = []
+        allowed, limbs = [], []
         for q in rng.uniform([0, 0, 2.0, -180, -60, -60], [0, 0, 2.0, 180, 60, 60], (6, 6)):
             transform = placement_transform(q, centre, 60.0)
             placed = machine.with_workpiece(transform)
@@ -116,10 +118,15 @@ def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
             _, ok = space.limited_poses(path.positions[:], path.rotations[:], None, space.taus)
             np.testing.assert_array_equal(bound.allowed(transform[:3, :3]), ok.any(axis=1))
             allowed.append(ok.any(axis=1).mean())
+            free = _free_rows(placed, sub, settings)                 # the first search's count: a bound too
+            feasible = np.isfinite(_rows_on_grid(placed, sub, settings, "either")[0])
+            assert not (free & ~ok.any(axis=1)).any() and not (feasible & ~free).any()
+            limbs.append((ok.any(axis=1) & ~free).sum())
             every = np.arange(len(rows))
             assert score(q, machine, sub, centre, 60.0, settings, bound=bound, picked=every) == \
                 score(q, machine, sub, centre, 60.0, settings)
         assert 0.0 < min(allowed) < max(allowed)                   # the turns bind here, some rows only
+        assert max(limbs) > 0                                       # and the limbs at some turns
 
 
 JUMP_ROWS = """x,y,z,i,j,k,motion
