@@ -49,7 +49,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one continuous
     choice reaches: the setup's toolpath (:meth:`Toolpath.linked`: runs of consecutive rows,
     each entered and left backed off the machine's retract along the tool axis) resolved as
-    ``pmcam plan`` resolves it, round by round (PLAN_ROUNDS), each round dropping from
+    ``pmcam plan`` resolves it, round by round (up to PLAN_ROUNDS drops, each resolved
+    again: rows still failing after the last go back whole), each round dropping from
     ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
@@ -60,7 +61,7 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
     dropped = {}
-    for _ in range(PLAN_ROUNDS):
+    for _ in range(PLAN_ROUNDS + 1):
         rows = _backing_off(machine, toolpath, rows, settings, dropped)
         if not len(rows):
             break
@@ -79,6 +80,12 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
             dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
                             RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
         rows = np.setdiff1d(rows, origin[bad])
+    else:
+        # the last round's drops were not resolved again: what is left is not shown plannable
+        for row in rows.tolist():
+            dropped[row] = RowReport(row, True, 0.0, 0.0, 0.0, 0.0, [
+                {"constraint": f"no continuous choice shown in {PLAN_ROUNDS} rounds", "value": None, "limit": None}])
+        rows = rows[:0]
     return rows, [dropped[r] for r in sorted(dropped)]
 
 

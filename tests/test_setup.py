@@ -147,6 +147,16 @@ JUMP_ROWS = """x,y,z,i,j,k,motion
 """
 
 
+def _jump(tmp_path):
+    """The machine (the boat's setup 1 on the tilted tool) and toolpath of JUMP_ROWS."""
+    from pmcam.inputs import InputOptions
+    (tmp_path / "jump.csv").write_text(JUMP_ROWS)
+    (tmp_path / "setup.toml").write_text(
+        f'inherits = "{SAMPLES / "seed-dm-tilted-tool.toml"}"\nname = "boat-setup-1"\n[workpiece]\n'
+        "origin = [-0.191628778, 0.273643357, 2.07247321]\nzyz_deg = [37.7548763, 14.9120403, -94.7012967]\n")
+    return InputOptions(machine=str(tmp_path / "setup.toml")).load(tmp_path / "jump.csv", lambda f: None)
+
+
 def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp_path):
     """Fourteen rows of the LinuxCNC boat as setup 1 placed it on the tilted tool: every row
     feasible, but at rows 9 and 10 (1-based) the tool axis swings about 7 deg a row (0.3 mm) and the
@@ -154,14 +164,9 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     passes. The setup keeps the rows either side (the cut backs off the retract along the
     tool axis before the passage, and comes back after it: both runs plan) and leaves the
     two rows of the passage to another setup."""
-    from pmcam.inputs import InputOptions
     from pmcam.resolve import resolve
     from pmcam.setups import plannable_rows
-    (tmp_path / "jump.csv").write_text(JUMP_ROWS)
-    (tmp_path / "setup.toml").write_text(
-        f'inherits = "{SAMPLES / "seed-dm-tilted-tool.toml"}"\nname = "boat-setup-1"\n[workpiece]\n'
-        "origin = [-0.191628778, 0.273643357, 2.07247321]\nzyz_deg = [37.7548763, 14.9120403, -94.7012967]\n")
-    machine, toolpath = InputOptions(machine=str(tmp_path / "setup.toml")).load(tmp_path / "jump.csv", lambda f: None)
+    machine, toolpath = _jump(tmp_path)
     whole = resolve(machine, toolpath, compare=False)
     assert not whole.ok and [(c["first_row"], c["last_row"]) for c in whole.closed] == [(8, 9)]
     rows = np.arange(len(toolpath))
@@ -176,6 +181,22 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     np.testing.assert_allclose(np.einsum("ij,ij->i", linked.positions[backed] - toolpath.positions[origin[backed]],
                                          toolpath.axes[origin[backed]]), machine.retract)   # along the tool axis
     assert resolve(machine, linked, compare=False).ok
+
+
+def test_rows_no_round_resolved_again_are_not_kept(tmp_path, monkeypatch):
+    """The rows a setup keeps are those of a resolution that went through: with no round
+    left to resolve the rows again after the passage's are dropped, none is kept; the
+    passage's rows go back with their own reports, the others as not shown."""
+    import pmcam.setups
+    machine, toolpath = _jump(tmp_path)
+    monkeypatch.setattr(pmcam.setups, "PLAN_ROUNDS", 0)
+    kept, dropped = pmcam.setups.plannable_rows(machine, toolpath, np.arange(len(toolpath)))
+    assert len(kept) == 0 and [r.row for r in dropped] == list(range(14))
+    assert {r.row for r in dropped if r.violations} == set(range(14)) - {8, 9}
+    assert all(r.violations == [{"constraint": "no continuous choice shown in 0 rounds", "value": None, "limit": None}]
+               for r in dropped if r.row not in (8, 9))
+    monkeypatch.setattr(pmcam.setups, "PLAN_ROUNDS", 1)
+    assert len(pmcam.setups.plannable_rows(machine, toolpath, np.arange(len(toolpath)))[0]) == 12
 
 
 def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
