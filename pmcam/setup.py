@@ -160,12 +160,22 @@ class OrientationBound:
 
     def __init__(self, machine: Machine, rotations: np.ndarray, taus: np.ndarray):
         self.rotations = np.asarray(rotations, dtype=float)
+        self.flat = self.rotations.reshape(-1, 9)
         c, s = np.cos(taus), np.sin(taus)
         rz = np.zeros((len(taus), 3, 3))
         rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
-        self.turns = rz @ machine.tool_in_platform[:3, :3].T      # (t, 3, 3)
-        self.tilt_max = machine.tilt_max + ANGLE_SLACK
-        self.torsion_max = machine.torsion_max + ANGLE_SLACK
+        turns = rz @ machine.tool_in_platform[:3, :3].T      # (t, 3, 3)
+        # r = B @ turns with B = R_part @ rotations: its entries the bound needs, each a
+        # product of B's nine (flattened i * 3 + k) and a (9, t) column of turns:
+        # cos(tilt) = r22, and the torsion's x = r00 + r11, y = r10 - r01
+        t = len(taus)
+        tilt, x, y = np.zeros((3, 9, t))
+        tilt[6:9] = turns[:, :, 2].T
+        x[0:3], x[3:6] = turns[:, :, 0].T, turns[:, :, 1].T
+        y[3:6], y[0:3] = turns[:, :, 0].T, -turns[:, :, 1].T
+        self.columns = np.concatenate([tilt, x, y], axis=1)      # (9, 3t)
+        self.cos_tilt = np.cos(min(machine.tilt_max + ANGLE_SLACK, np.pi))
+        self.cos_torsion = np.cos(min(machine.torsion_max + ANGLE_SLACK, np.pi))
 
     @classmethod
     def of(cls, machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> "OrientationBound | None":
@@ -180,10 +190,16 @@ class OrientationBound:
     def allowed(self, part_rotation: np.ndarray, rows=slice(None)) -> np.ndarray:
         """(len(rows),) True where some torsion keeps the tilt and torsion limits with the
         part turned by ``part_rotation`` (3, 3)."""
-        r = np.einsum("ij,njk,tkl->ntil", part_rotation, self.rotations[rows], self.turns, optimize=True)
-        tilt = np.arctan2(np.hypot(r[..., 0, 2], r[..., 1, 2]), r[..., 2, 2])
-        tors = np.arctan2(r[..., 1, 0] - r[..., 0, 1], r[..., 0, 0] + r[..., 1, 1])
-        return ((tilt <= self.tilt_max) & (np.abs(tors) <= self.torsion_max)).any(axis=1)
+        # B = R_part @ rotations, flattened: (n, 9) @ kron(R_part^T, I3)
+        r = self.flat[rows] @ (np.kron(np.asarray(part_rotation).T, np.eye(3)) @ self.columns)
+        cos_tilt, x, y = np.split(r, 3, axis=1)
+        # tilt = arccos(r22); |torsion| = |atan2(y, x)| <= limit where x >= cos(limit) |(x, y)|
+        c = self.cos_torsion
+        if c >= 0.0:
+            torsion_ok = (x >= 0.0) & (x * x * (1.0 - c * c) >= c * c * y * y)
+        else:
+            torsion_ok = (x >= 0.0) | (x * x * (1.0 - c * c) <= c * c * y * y)
+        return ((cos_tilt >= self.cos_tilt) & torsion_ok).any(axis=1)
 
 
 def _free_rows(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings) -> np.ndarray:
