@@ -11,15 +11,18 @@ edge is valid where the states interpolated along it (positions and tilt and tor
 linearly, phi and alpha the short way round, as OMPL interpolates) at most
 ``MOTION_STEP_R * r`` apart (rotations weighted by the platform radius r) are all valid:
 one batch of constraint evaluations per edge. Where the straight edge from start to goal
-is valid it is the path; else OMPL's RRT-Connect (its range RANGE_R * r) finds one, its
-simplifier shortens and smooths it (``simplifyMax``: to completion, not for a time), and
-the path is timed on points between its corners. OMPL's generator is seeded afresh before every move, so the same move is planned
-the same way whatever was planned before it in the process (a batch, a test run).
+is valid it is the path; else OMPL's RRT-Connect (its range RANGE_R * r, at most
+PLAN_CHECKS edge checks) finds one, its simplifier shortens and smooths it
+(``simplifyMax``: to completion, not for a time), and the path is timed on points between
+its corners. OMPL's generator is seeded afresh before every move, and the search is
+bounded by a count, not a time, so the same move is planned the same way whatever was
+planned before it in the process (a batch, a test run) and however busy the machine is.
 """
 
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 
 import numpy as np
@@ -30,9 +33,14 @@ from ..machine import Machine
 
 #: OMPL's random number generator seed, set before every move.
 SEED = 20261216
-#: Seconds RRT-Connect may search (it stops at its first path, so the time limit does not
-#: change a path it finds).
-PLAN_SECONDS = 10.0
+#: Edge checks RRT-Connect may make before it gives up (it stops at its first path, so the
+#: budget does not change a path it finds). A count, not a time, so that whether a move is
+#: found does not depend on the machine's speed or load: with a limit of 10 s, a move of a
+#: setup of the LinuxCNC boat was found on a quiet machine and refused under load (1,841
+#: checks in its 10 s there; it is found at the 3,091st). About 300 checks a second on the
+#: quiet 2-core machine, 200 under load: the budget is about 20 to 30 s.
+PLAN_CHECKS = 6000
+POLLS_PER_CHECK = 20
 #: States along an edge are checked at most this many platform radii apart, every
 #: COARSE_FIRST-th first (an invalid edge is usually found there); the path is timed on
 #: points about TIMING_STEP_R * r apart.
@@ -99,6 +107,7 @@ class _Space:
 
     def __init__(self, machine: Machine, start: np.ndarray, goal: np.ndarray, keep=None):
         ob, og, _ = _ompl()
+        self.ob, self.checks = ob, 0
         self.machine, self.keep = machine, keep
         self.step = MOTION_STEP_R * machine.geometry.r
         space = ob.CompoundStateSpace()
@@ -157,7 +166,18 @@ class _Space:
         step = step or self.step
         return interpolated(a, b, max(2, int(math.ceil(distance(self.machine, a, b) / step)) + 1))
 
+    def solve(self) -> bool:
+        """RRT-Connect's search, stopped after PLAN_CHECKS edge checks (polled about once an
+        iteration; and after POLLS_PER_CHECK times as many polls, should it wait on
+        something that makes no check). An invalid end needs no search."""
+        if not self.valid(np.array([self.config(self.start), self.config(self.goal)])).all():
+            return False
+        self.checks, polls = 0, itertools.count(1)
+        return bool(self.setup.solve(self.ob.PlannerTerminationCondition(
+            lambda: self.checks >= PLAN_CHECKS or next(polls) >= POLLS_PER_CHECK * PLAN_CHECKS)))
+
     def valid_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        self.checks += 1
         states = self.dense(a, b)
         coarse = np.zeros(len(states), dtype=bool)
         coarse[::COARSE_FIRST] = coarse[-1] = True
@@ -175,14 +195,14 @@ def plan_configurations(machine: Machine, start: np.ndarray, goal: np.ndarray, k
     state, MOTION_STEP_R * r apart, is valid (and passes ``keep``, platform poses (k, 6)
     to (k,) bool, where given), given as the simplified path's corners and
     points about TIMING_STEP_R * r apart between them; None where OMPL finds no path
-    within PLAN_SECONDS."""
+    within PLAN_CHECKS edge checks."""
     space = _Space(machine, start, goal, keep)
     try:
         if space.valid_edge(start, goal):
             # the straight edge is the shortest path there is: what the simplifier makes of
             # any path the planner finds where it is valid (no search needed)
             corners = np.array([start, goal])
-        elif not space.setup.solve(PLAN_SECONDS) or not space.setup.haveExactSolutionPath():
+        elif not space.solve() or not space.setup.haveExactSolutionPath():
             return None
         else:
             path = space.setup.getSolutionPath()

@@ -187,10 +187,10 @@ def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, ta
                        resolution_settings, valid)
     if route is not None:
         return route
-    from .planner import PLAN_SECONDS
+    from .planner import PLAN_CHECKS
     raise RefusedError(f"{label} leaves the workspace in joint space, and no path through feasible "
                        f"states joins its ends: OMPL's search of the configuration space found none in "
-                       f"{PLAN_SECONDS:g} s, nor does a path straight in position, tilt and torsion, directly "
+                       f"{PLAN_CHECKS:,} edge checks, nor does a path straight in position, tilt and torsion, directly "
                        "or by one via pose, with the centre limb turned where the legs meet")
 
 

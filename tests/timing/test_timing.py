@@ -305,7 +305,7 @@ def test_a_positioning_move_into_the_other_working_mode_is_refused_naming_what_w
     from pmcam.errors import RefusedError
     from pmcam.resolve import ResolutionSettings
     from pmcam.rest import rest_actuators
-    monkeypatch.setattr(importlib.import_module("pmcam.timing.planner"), "PLAN_SECONDS", 0.5)
+    monkeypatch.setattr(importlib.import_module("pmcam.timing.planner"), "PLAN_CHECKS", 100)
     positioning = importlib.import_module("pmcam.timing.positioning").positioning
     target = np.array(seed.rest_pose, dtype=float)
     target[5] = np.radians(45.0 - 84.0)
@@ -316,6 +316,6 @@ def test_a_positioning_move_into_the_other_working_mode_is_refused_naming_what_w
                     TimingSettings(), ResolutionSettings(), "the positioning move from rest to row 1")
     assert str(refused.value) == (
         "the positioning move from rest to row 1 leaves the workspace in joint space, and no path through "
-        "feasible states joins its ends: OMPL's search of the configuration space found none in 0.5 s, nor does "
+        "feasible states joins its ends: OMPL's search of the configuration space found none in 100 edge checks, nor does "
         "a path straight in position, tilt and torsion, directly or by one via pose, with the centre limb turned "
         "where the legs meet")
