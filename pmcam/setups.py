@@ -41,8 +41,11 @@ class SetupPlan:
     cut_off: dict = field(default_factory=dict)   # row -> RowReport: feasible, but no plan reached it
 
 
-#: Resolutions of a setup's rows, each dropping what the last one could not follow.
-PLAN_ROUNDS = 4
+#: Resolutions of a setup's rows, each dropping what the last one could not follow. The
+#: straight LinuxCNC impeller's third setup needs 7 (passages closed, then changes of
+#: branch the tool cannot back off from, each drop splitting a run anew); with 4 it kept
+#: none of its 914 rows and the setups stopped there, at 67 % of the rows (97.5 % now).
+PLAN_ROUNDS = 8
 
 
 def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings = ResolutionSettings()):
