@@ -23,7 +23,7 @@ a sixth of the grid's work, and within a point of the feasible share on most par
 corrected by the bound; then by the score above. The best few placements are then checked on every cut row as ``pmcam
 check`` checks rows, and ranked by the rows feasible, then (among those that hold every
 row) whether one continuous choice reaches them all, as a setup's rows are resolved
-(:func:`pmcam.setups.plannable_rows`), then the least dexterity, then the mean.
+(:func:`pmcam.plannable.plannable_rows`), then the least dexterity, then the mean.
 
 Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`.
 """
@@ -398,7 +398,7 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
                   for q in tops]
         whole = [p for p in ranked if p.feasible.all()]
         if len(whole) > 1:          # the next key: one continuous choice through the whole path
-            from .setups import plannable_rows
+            from .plannable import plannable_rows
             for p in whole:
                 placed = machine.with_workpiece(p.workpiece_in_base)
                 p.continuous = len(plannable_rows(placed, toolpath, rows, settings)[0]) == len(rows)

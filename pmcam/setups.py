@@ -3,7 +3,7 @@ each its own placement (:mod:`pmcam.setup`), when one placement cannot hold them
 
 :func:`find_setups` places one setup at a time for the cut rows still open (greedy: each
 the best for those rows). Each setup keeps the rows one continuous choice reaches on it
-(:func:`plannable_rows`): its toolpath, the rows in runs entered and left backed off along
+(:func:`pmcam.plannable.plannable_rows`): its toolpath, the rows in runs entered and left backed off along
 the tool axis (:meth:`pmcam.toolpath.Toolpath.linked`), is resolved as ``pmcam plan`` will
 resolve it, and what the resolution cannot follow goes back to the open rows. Rows are
 0-based rows of the whole toolpath; lengths in the machine unit.
@@ -11,16 +11,14 @@ resolve it, and what the resolution cannot follow goes back to the open rows. Ro
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .machine import Machine
-from .resolve import PathPoses, ResolutionSettings, StateSpace
-from .resolve.diagnostics import check_rows
-from .resolve.results import RowReport
+from .plannable import plannable_rows
+from .resolve import ResolutionSettings
 from .setup import Bounds, Placement, cut_rows, find_placement
 from .toolpath import Toolpath
 
@@ -39,101 +37,6 @@ class SetupPlan:
     seconds: float
     last: Placement | None = None    # the last search's placement (its reports cover ``unreachable``)
     cut_off: dict = field(default_factory=dict)   # row -> RowReport: feasible, but no plan reached it
-
-
-#: Resolutions of a setup's rows, each dropping what the last one could not follow. The
-#: straight LinuxCNC impeller's third setup needs 7 (passages closed, then changes of
-#: branch the tool cannot back off from, each drop splitting a run anew); with 4 it kept
-#: none of its 914 rows and the setups stopped there, at 67 % of the rows (97.5 % now).
-PLAN_ROUNDS = 8
-
-
-def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings = ResolutionSettings()):
-    """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one continuous
-    choice reaches: the setup's toolpath (:meth:`Toolpath.linked`: runs of consecutive rows,
-    each entered and left backed off the machine's retract along the tool axis) resolved as
-    ``pmcam plan`` resolves it, round by round (up to PLAN_ROUNDS drops, each resolved
-    again: rows still failing after the last go back whole), each round dropping from
-    ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
-    then backs off before it and comes back after it, and both sides may plan), else the
-    rows the choice fails (a back-off the choice fails drops the row it backs off from);
-    where the choice goes through, the rows where it changes branch and the tool cannot
-    back off or come back (:func:`_stuck_switches`); before each round, the run ends the
-    tool cannot back off from at all (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
-    rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
-    from .resolve import resolve
-    rows = np.asarray(rows, dtype=int)
-    dropped = {}
-    for _ in range(PLAN_ROUNDS + 1):
-        rows = _backing_off(machine, toolpath, rows, settings, dropped)
-        if not len(rows):
-            break
-        sub, origin, _ = toolpath.linked(rows, machine.retract)
-        resolution = resolve(machine, sub, settings, compare=False)
-        if resolution.ok:
-            bad, reports = _stuck_switches(machine, resolution, settings)
-        else:
-            reports = {int(r.row): r for r in resolution.infeasible}
-            closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
-            bad = np.unique(np.concatenate(closed)) if closed else np.array(sorted(reports), dtype=int)
-        if not len(bad):
-            break
-        for i in bad:
-            row = int(origin[i])
-            dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
-                            RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
-        rows = np.setdiff1d(rows, origin[bad])
-    else:
-        # the last round's drops were not resolved again: what is left is not shown plannable
-        for row in rows.tolist():
-            dropped[row] = RowReport(row, True, 0.0, 0.0, 0.0, 0.0, [
-                {"constraint": f"no continuous choice shown in {PLAN_ROUNDS} rounds", "value": None, "limit": None}])
-        rows = rows[:0]
-    return rows, [dropped[r] for r in sorted(dropped)]
-
-
-def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
-    """The rows (of the resolved path) where it changes branch and the tool cannot back off
-    or come back along its axis (:func:`pmcam.timing.reconfigure.legs`), and their
-    RowReports (the row is feasible; "reconfiguration: the tool cannot back off" or "...
-    come back"): dropped, the run splits there, and the split's own back-offs, rows of the
-    linked path, are resolved like any."""
-    from .timing import TimingSettings
-    from .timing.reconfigure import legs
-    bad, reports = [], {}
-    for seg in resolution.segments:
-        if seg.entry is None:
-            continue
-        lo = seg.lo
-        arrive = (resolution.actuators[lo], resolution.poses[lo], resolution.alpha[lo])
-        leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
-        stuck = legs(machine, arrive, leave, TimingSettings(), settings)[-1]
-        if stuck:
-            bad.append(lo)
-            reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0,
-                                    [{"constraint": f"reconfiguration: the tool cannot {stuck}", "value": None,
-                                      "limit": None}])
-    return np.array(bad, dtype=int), reports
-
-
-def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):
-    """``rows`` less the ends of runs the tool cannot back off from (the backed-off pose
-    infeasible on its own), run by run inwards until every back-off is feasible; each row
-    dropped goes to ``dropped`` (row -> the RowReport of its back-off, constraints named
-    "back-off: ...")."""
-    while len(rows):
-        sub, origin, backed = toolpath.linked(rows, machine.retract)
-        at = np.flatnonzero(backed)
-        reports = check_rows(StateSpace(machine, PathPoses(machine, sub), settings), settings, at)
-        failed = [r for r in reports if not r.feasible]
-        if not failed:
-            return rows
-        for r in failed:                # (the row is feasible: its back-off is not)
-            dropped[int(origin[r.row])] = dataclasses.replace(
-                r, row=int(origin[r.row]), feasible=True,
-                violations=[{**v, "constraint": f"back-off: {v['constraint']}"} for v in r.violations])
-        rows = np.setdiff1d(rows, [origin[r.row] for r in failed])
-    return rows
 
 
 def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,

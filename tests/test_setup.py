@@ -165,7 +165,7 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     tool axis before the passage, and comes back after it: both runs plan) and leaves the
     two rows of the passage to another setup."""
     from pmcam.resolve import resolve
-    from pmcam.setups import plannable_rows
+    from pmcam.plannable import plannable_rows
     machine, toolpath = _jump(tmp_path)
     whole = resolve(machine, toolpath, compare=False)
     assert not whole.ok and [(c["first_row"], c["last_row"]) for c in whole.closed] == [(8, 9)]
@@ -187,16 +187,16 @@ def test_rows_no_round_resolved_again_are_not_kept(tmp_path, monkeypatch):
     """The rows a setup keeps are those of a resolution that went through: with no round
     left to resolve the rows again after the passage's are dropped, none is kept; the
     passage's rows go back with their own reports, the others as not shown."""
-    import pmcam.setups
+    import pmcam.plannable
     machine, toolpath = _jump(tmp_path)
-    monkeypatch.setattr(pmcam.setups, "PLAN_ROUNDS", 0)
-    kept, dropped = pmcam.setups.plannable_rows(machine, toolpath, np.arange(len(toolpath)))
+    monkeypatch.setattr(pmcam.plannable, "PLAN_ROUNDS", 0)
+    kept, dropped = pmcam.plannable.plannable_rows(machine, toolpath, np.arange(len(toolpath)))
     assert len(kept) == 0 and [r.row for r in dropped] == list(range(14))
     assert {r.row for r in dropped if r.violations} == set(range(14)) - {8, 9}
     assert all(r.violations == [{"constraint": "no continuous choice shown in 0 rounds", "value": None, "limit": None}]
                for r in dropped if r.row not in (8, 9))
-    monkeypatch.setattr(pmcam.setups, "PLAN_ROUNDS", 1)
-    assert len(pmcam.setups.plannable_rows(machine, toolpath, np.arange(len(toolpath)))[0]) == 12
+    monkeypatch.setattr(pmcam.plannable, "PLAN_ROUNDS", 1)
+    assert len(pmcam.plannable.plannable_rows(machine, toolpath, np.arange(len(toolpath)))[0]) == 12
 
 
 def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
@@ -205,7 +205,7 @@ def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
     the setups' check names that row, feasible, with the leg that fails, so that the run
     splits there."""
     from pmcam.resolve import ResolutionSettings, resolve
-    from pmcam.setups import _stuck_switches
+    from pmcam.plannable import _stuck_switches
     from pmcam.timing import time_plan
     from pmcam.errors import RefusedError
     toolpath = read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed)
@@ -237,7 +237,7 @@ def test_a_run_ends_only_where_the_tool_can_back_off(seed, tmp_path):
     axis from its last three leaves the workspace (L4's stroke), so the run ends three
     rows sooner, and those rows' reports name the back-off's binding constraint."""
     from pmcam.resolve import ResolutionSettings
-    from pmcam.setups import _backing_off
+    from pmcam.plannable import _backing_off
     toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
     dropped = {}
     kept = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)
