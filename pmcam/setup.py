@@ -389,13 +389,15 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
                 first = None
             result = differential_evolution(objective, box, maxiter=generations, init=population, x0=first,
                                             workers=pool.map, **common)
-        order = np.argsort(result.population_energies, kind="stable")
-        tops = [full(result.population[i]) for i in order[:candidates]] + [start]
+            order = np.argsort(result.population_energies, kind="stable")
+            tops = [full(result.population[i]) for i in order[:candidates]] + [start]
+            # each candidate checked on every row, on the pool too
+            ranked = pool.map(functools.partial(verify, machine, toolpath, rows, centre=centre,
+                                                tilt_max=bounds.tilt_max, settings=settings, detail=False,
+                                                modes=modes), tops)
     else:
         tops = [fixed]
     if len(tops) > 1:
-        ranked = [verify(machine, toolpath, rows, q, centre, bounds.tilt_max, settings, detail=False, modes=modes)
-                  for q in tops]
         whole = [p for p in ranked if p.feasible.all()]
         if len(whole) > 1:          # the next key: one continuous choice through the whole path
             from .plannable import plannable_rows
