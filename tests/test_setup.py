@@ -100,7 +100,8 @@ def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
     and hold every feasible row; and with every row in the sample the score's correction
     is 0."""
     from pmcam.resolve import PathPoses, StateSpace
-    from pmcam.setup import OrientationBound, _free_rows, _rows_on_grid, _sparse, score
+    from pmcam.row_bounds import OrientationBound, free_rows
+    from pmcam.setup import _rows_on_grid, _sparse, score
     rng = np.random.default_rng(3)
     for machine_ref in ("seed", str(SAMPLES / "seed-dm-tilted-tool.toml")):
         machine = load_machine(machine_ref)
@@ -118,7 +119,7 @@ def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
             _, ok = space.limited_poses(path.positions[:], path.rotations[:], None, space.taus)
             np.testing.assert_array_equal(bound.allowed(transform[:3, :3]), ok.any(axis=1))
             allowed.append(ok.any(axis=1).mean())
-            free = _free_rows(placed, sub, settings)                 # the first search's count: a bound too
+            free = free_rows(placed, sub, settings)                 # the first search's count: a bound too
             feasible = np.isfinite(_rows_on_grid(placed, sub, settings, "either")[0])
             assert not (free & ~ok.any(axis=1)).any() and not (feasible & ~free).any()
             limbs.append((ok.any(axis=1) & ~free).sum())
