@@ -30,8 +30,7 @@ class OrientationBound:
     """
 
     def __init__(self, machine: Machine, rotations: np.ndarray, taus: np.ndarray):
-        self.rotations = np.asarray(rotations, dtype=float)
-        self.flat = self.rotations.reshape(-1, 9)
+        self.flat = np.asarray(rotations, dtype=float).reshape(-1, 9)     # (n, 9), row-major
         c, s = np.cos(taus), np.sin(taus)
         rz = np.zeros((len(taus), 3, 3))
         rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0

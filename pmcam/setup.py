@@ -327,7 +327,7 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
                                                 modes=modes), tops)
     else:
         tops = [fixed]
-    if len(tops) > 1:
+    if free.any():                  # the candidates ranked (``ranked``, checked on the pool)
         whole = [p for p in ranked if p.feasible.all()]
         if len(whole) > 1:          # the next key: one continuous choice through the whole path
             from .plannable import plannable_rows
@@ -371,7 +371,7 @@ def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: i
     turn[:3] = False
     if not turn.any():
         return None
-    rows = _spread(len(bound.rotations), TURN_ROWS)
+    rows = _spread(len(bound.flat), TURN_ROWS)
     energy = functools.partial(_turn_energy, bound, centre, bounds.tilt_max, fixed, turn, rows)
     result = differential_evolution(energy, list(zip(bounds.low[turn], bounds.high[turn])),
                                     popsize=max(1, size // int(turn.sum())),

@@ -40,6 +40,8 @@ SEED = 20261216
 #: checks in its 10 s there; it is found at the 3,091st). About 300 checks a second on the
 #: quiet 2-core machine, 200 under load: the budget is about 20 to 30 s.
 PLAN_CHECKS = 6000
+#: Polls of the termination condition allowed per check of the budget: a guard for a wait
+#: that makes no check (RRT-Connect polls about once an iteration, which checks an edge).
 POLLS_PER_CHECK = 20
 #: States along an edge are checked at most this many platform radii apart, every
 #: COARSE_FIRST-th first (an invalid edge is usually found there); the path is timed on
