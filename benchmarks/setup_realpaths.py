@@ -67,13 +67,13 @@ def plan_setups(machine_ref, machine, toolpath, plan) -> str:
     how many planned, and each refusal's reason."""
     from pmcam.inputs import InputOptions
     from pmcam.plan import PlanOptions, run_plan
-    from pmcam.setup import machine_reference, setup_file
+    from pmcam.setup_files import write_setup_file
     from pmcam.toolpath import write_csv
     refused = []
     with tempfile.TemporaryDirectory() as tmp:
         for k, s in enumerate(plan.setups, start=1):
             machine_file, rows = Path(tmp) / f"setup-{k}.toml", Path(tmp) / f"setup-{k}.csv"
-            machine_file.write_text(setup_file(machine_reference(machine_ref), f"setup-{k}", s.placement))
+            write_setup_file(machine_file, machine_ref, f"setup-{k}", s.placement)
             write_csv(rows, toolpath.linked(s.rows, machine.retract)[0])
             outcome = run_plan(rows, PlanOptions(InputOptions(machine=str(machine_file)), log=str(Path(tmp) / "log.mcap")))
             if outcome.status != "planned":

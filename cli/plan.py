@@ -81,7 +81,7 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, la
         import dataclasses
         from pathlib import Path
 
-        from pmcam.setup import place_and_write
+        from pmcam.setup_files import place_and_write
         if options.inputs.work_offset is not None:
             raise click.UsageError("--setup auto places the workpiece itself; it does not take --work-offset")
         log_dir = Path(output).parent if output else Path(".")

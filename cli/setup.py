@@ -59,10 +59,11 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     the rows of each setup as a toolpath of its own when there are several. Each setup keeps the
     rows one continuous choice reaches (the others go to the next setup); in its toolpath every
     run of rows is entered and left backed off the machine's retract along the tool axis."""
-    from pmcam.io import atomic_output, write_json
+    from pmcam.io import write_json
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
-    from pmcam.setup import Bounds, machine_reference, setup_file
+    from pmcam.setup import Bounds
+    from pmcam.setup_files import write_setup_file
     from pmcam.setups import find_setups
     from pmcam.toolpath import read_toolpath, write_csv
 
@@ -78,13 +79,11 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         result = find_setups(m, path, None if count == "auto" else (count or 1), bounds,
                              progress=lambda done, total: update(done), **search)
     cut = sum(len(s.rows) for s in result.setups) + len(result.unreachable)
-    ref = machine_reference(machine)
     entries = []
     for k, s in enumerate(result.setups, start=1):
         target = stem if k == 1 else stem.with_name(f"{stem.stem}-{k}{stem.suffix}")
         name = f"{m.name}-{Path(toolpath).stem}-setup{'' if len(result.setups) == 1 else k}"
-        with atomic_output(target) as handle:
-            handle.write(setup_file(ref, name, s.placement, f"{Path(toolpath).name}, setup {k} of {len(result.setups)}"))
+        write_setup_file(target, machine, name, s.placement, f"{Path(toolpath).name}, setup {k} of {len(result.setups)}")
         rows_file = None
         if len(result.setups) > 1 or len(result.unreachable):
             rows_file = target.with_suffix(".csv")

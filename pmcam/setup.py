@@ -25,7 +25,8 @@ check`` checks rows, and ranked by the rows feasible, then (among those that hol
 row) whether one continuous choice reaches them all, as a setup's rows are resolved
 (:func:`pmcam.plannable.plannable_rows`), then the least dexterity, then the mean.
 
-Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`.
+Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`; the machine
+file a placement writes: :mod:`pmcam.setup_files`.
 """
 
 from __future__ import annotations
@@ -35,11 +36,9 @@ import functools
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .frames import transforms_to_poses
 from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace
@@ -396,42 +395,3 @@ def _energy_of(energy, fixed, free, x):
     q = fixed.copy()
     q[free] = x
     return energy(q)
-
-
-def setup_file(machine_ref: str, name: str, placement: Placement, note: str = "") -> str:
-    """The TOML of a machine file that inherits from ``machine_ref`` and sets the workpiece
-    frame of ``placement``."""
-    pose = transforms_to_poses(placement.workpiece_in_base[None])[0]
-    origin = ", ".join(f"{v:.9g}" for v in pose[:3])
-    zyz = ", ".join(f"{v:.9g}" for v in np.degrees(pose[3:]))
-    q = placement.q
-    lines = [f"# written by pmcam setup{': ' + note if note else ''}",
-             f"# placement: toolpath centre at ({q[0]:.6g}, {q[1]:.6g}, {q[2]:.6g}), yaw {q[3]:.4g} deg, "
-             f"tilt ({q[4]:.4g}, {q[5]:.4g}) deg; {int(placement.feasible.sum())} of {len(placement.feasible)} "
-             "rows feasible",
-             f'inherits = "{machine_ref}"', f'name = "{name}"', "", "[workpiece]",
-             f"origin = [{origin}]", f"zyz_deg = [{zyz}]", ""]
-    return "\n".join(lines)
-
-
-def machine_reference(machine: str) -> str:
-    """How a setup file names the machine it inherits from: a bundled name, or the file's
-    absolute path (so the setup file may live anywhere)."""
-    from .machine import BUNDLED
-    return machine if machine in BUNDLED else str(Path(machine).resolve())
-
-
-def place_and_write(machine_ref: str, toolpath_path, target, *, units=None, fmt: str = "auto", tool_axis=None,
-                    **search) -> Placement:
-    """The best single placement for a toolpath file, written as a machine file at ``target``
-    that inherits from ``machine_ref`` (``pmcam plan --setup auto``)."""
-    from .io import atomic_output
-    from .rest import load_machine
-    from .toolpath import read_toolpath
-    machine = load_machine(machine_ref)
-    toolpath = read_toolpath(toolpath_path, machine, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
-    placement = find_placement(machine, toolpath, **search)
-    with atomic_output(target) as handle:
-        handle.write(setup_file(machine_reference(machine_ref), f"{machine.name}-{Path(toolpath_path).stem}-setup",
-                                placement, f"{Path(toolpath_path).name}, for pmcam plan --setup auto"))
-    return placement
