@@ -39,27 +39,42 @@ class SetupPlan:
     cut_off: dict = field(default_factory=dict)   # row -> RowReport: feasible, but no plan reached it
 
 
+#: Searches in a row whose feasible rows no continuous choice reaches before the setups stop:
+#: those rows are left out of the next search (another placement may reach the others).
+EMPTY_SEARCHES = 2
+
+
 def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, bounds: Bounds | None = None,
                 settings: ResolutionSettings = ResolutionSettings(), *, min_rows: int = 1, progress=None,
                 **search) -> SetupPlan:
     """Setups one at a time, each placed for the cut rows still open and cutting those of the
     rows it makes feasible that one continuous choice reaches (:func:`plannable_rows`; the
-    rest stay open), until every row is covered, ``count`` setups are made, or a new setup
-    would add fewer than ``min_rows`` rows (the rest the machine cannot reach)."""
+    rest stay open), until every row is covered, ``count`` setups are made, a search makes
+    fewer than ``min_rows`` rows feasible (the rest the machine cannot reach), or
+    EMPTY_SEARCHES searches in a row keep fewer than ``min_rows``: the rows such a search
+    made feasible stay open but out of the next searches, which place the part for the
+    others."""
     started = time.perf_counter()
     open_rows = cut_rows(toolpath)
-    setups, placement, cut_off = [], None, {}
-    while len(open_rows) and (count is None or len(setups) < count):
-        placement = find_placement(machine, toolpath, open_rows, bounds, settings, progress=progress, **search)
-        covered = open_rows[placement.feasible]
-        if len(covered):
-            covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
-                                              covered, settings)
-            cut_off.update((r.row, r) for r in dropped)
+    setups, placement, cut_off, aside, empty = [], None, {}, np.array([], dtype=int), 0
+    while count is None or len(setups) < count:
+        rows = np.setdiff1d(open_rows, aside)
+        if not len(rows):
+            break
+        placement = find_placement(machine, toolpath, rows, bounds, settings, progress=progress, **search)
+        covered = rows[placement.feasible]
         if len(covered) < min_rows:
             break
+        covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
+                                          covered, settings)
+        cut_off.update((r.row, r) for r in dropped)
+        if len(covered) < min_rows:
+            aside, empty = np.union1d(aside, rows[placement.feasible]), empty + 1
+            if empty == EMPTY_SEARCHES:
+                break
+            continue
         setups.append(Setup(placement, covered))
-        open_rows = np.setdiff1d(open_rows, covered)
+        open_rows, empty = np.setdiff1d(open_rows, covered), 0
     still_open = set(open_rows.tolist())
     return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,
                      {row: r for row, r in cut_off.items() if row in still_open})

@@ -290,3 +290,35 @@ def test_plan_setup_auto_places_the_part_and_plans_with_the_written_file(tmp_pat
     assert written.settings["workpiece"]["origin"] != [0.9, 0.0, 0.0]
     bad = CliRunner().invoke(cli, ["plan", str(short), "--setup", "auto", "--work-offset", "0,0,0"])
     assert bad.exit_code == 2 and "does not take --work-offset" in bad.output
+
+
+def test_setups_search_on_past_a_placement_whose_rows_no_run_reaches(seed, tmp_path, monkeypatch):
+    """A search whose feasible rows no continuous choice reaches sets them aside: the next
+    search is for the other open rows, and the aside rows stay out with their verdicts;
+    EMPTY_SEARCHES such searches in a row end the setups. The searches and the plannable
+    rows are scripted (the loop is under test, not the search)."""
+    import types
+
+    import pmcam.setups
+    from pmcam.resolve.results import RowReport
+    toolpath = read_toolpath(line(tmp_path / "line.csv", n=10), seed)
+    feasible = {(): [0, 1, 2], (0, 1, 2): [3, 4, 5], (0, 1, 2, 3, 4): [5, 6], (0, 1, 2, 3, 4, 5, 6): [7]}
+    keeps = {(0, 1, 2): [], (3, 4, 5): [3, 4], (5, 6): [], (7,): []}
+    searched = []
+
+    def search(machine, toolpath, rows, *args, **kwargs):
+        searched.append(rows.tolist())
+        covered = feasible[tuple(sorted(set(range(10)) - set(rows.tolist())))]
+        return types.SimpleNamespace(feasible=np.isin(rows, covered), workpiece_in_base=np.eye(4))
+
+    def plannable(machine, toolpath, rows, settings):
+        kept = keeps[tuple(rows.tolist())]
+        return np.array(kept, dtype=int), [RowReport(r, True, 0.0, 0.0, 0.0, 0.0, []) for r in rows if r not in kept]
+
+    monkeypatch.setattr(pmcam.setups, "find_placement", search)
+    monkeypatch.setattr(pmcam.setups, "plannable_rows", plannable)
+    result = pmcam.setups.find_setups(seed, toolpath)
+    assert searched == [list(range(10)), list(range(3, 10)), [5, 6, 7, 8, 9], [7, 8, 9]]
+    assert [s.rows.tolist() for s in result.setups] == [[3, 4]]
+    assert result.unreachable.tolist() == [0, 1, 2, 5, 6, 7, 8, 9]
+    assert sorted(result.cut_off) == [0, 1, 2, 5, 6, 7]
