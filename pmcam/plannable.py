@@ -1,9 +1,10 @@
 """The rows of a setup that one continuous choice reaches (:func:`plannable_rows`): the
 setup's toolpath, its rows in runs entered and left backed off along the tool axis
-(:meth:`pmcam.toolpath.Toolpath.linked`), resolved as ``pmcam plan`` will resolve it,
-round by round, each round dropping what the last could not follow. Used by
-:mod:`pmcam.setups` for each setup's rows and by :mod:`pmcam.setup` to rank placements
-that hold every row. Rows are 0-based rows of the toolpath; lengths in the machine unit.
+(:meth:`pmcam.toolpath.Toolpath.linked`), resolved as ``pmcam plan`` will resolve it and
+its moves planned as it will plan them, round by round, each round dropping what the last
+could not follow. Used by :mod:`pmcam.setups` for each setup's rows and by
+:mod:`pmcam.setup` to rank placements that hold every row. Rows are 0-based rows of the
+toolpath; lengths in the machine unit.
 """
 
 from __future__ import annotations
@@ -36,9 +37,10 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
     where the choice goes through, the rows where it changes branch and the tool cannot
-    back off or come back (:func:`_stuck_switches`); before each round, the run ends the
-    tool cannot back off from at all (:func:`_backing_off`). The moves between runs are left to ``pmcam plan``. Returns the
-    rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
+    back off or come back (:func:`_stuck_switches`), else the shorter run at each
+    positioning move that ``pmcam plan`` refuses (:func:`_refused_moves`); before each
+    round, the run ends the tool cannot back off from at all (:func:`_backing_off`).
+    Returns the rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
     dropped = {}
@@ -50,6 +52,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
         resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
             bad, reports = _stuck_switches(machine, resolution, settings)
+            if not len(bad):
+                bad, reports = _refused_moves(machine, resolution, origin, settings)
         else:
             reports = {int(r.row): r for r in resolution.infeasible}
             closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
@@ -92,6 +96,44 @@ def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
                                     [{"constraint": f"reconfiguration: the tool cannot {stuck}", "value": None,
                                       "limit": None}])
     return np.array(bad, dtype=int), reports
+
+
+def _refused_moves(machine: Machine, resolution, origin, settings: ResolutionSettings):
+    """The positioning moves of the resolved path, from rest, between its runs and back to
+    rest, planned as ``pmcam plan`` plans them (:func:`pmcam.timing.positioning.positioning`,
+    default timing): at each move refused, the rows (of the resolved path) of the shorter
+    run beside it (a run: the segments between two moves, joined by reconfigurations), and
+    their RowReports (feasible; "positioning move from row a to row b: ...", rows of the
+    toolpath, 1-based), so that the move goes to the run after it or from the one before."""
+    from .errors import RefusedError
+    from .rest import rest_actuators
+    from .timing import TimingSettings
+    from .timing.positioning import positioning
+    bounds = [seg.lo for seg in resolution.segments if seg.entry is None] + [len(resolution.poses)]
+    runs = list(zip(bounds[:-1], bounds[1:]))
+    rest = (rest_actuators(machine), machine.rest_pose, machine.rest_alpha)
+
+    def at(row):
+        return resolution.actuators[row], resolution.poses[row], resolution.alpha[row]
+    bad, reports = [], {}
+    for k in range(len(runs) + 1):
+        start = rest if k == 0 else at(runs[k - 1][1] - 1)
+        end = rest if k == len(runs) else at(runs[k][0])
+        try:
+            positioning(machine, *start, *end, TimingSettings(), settings)
+            continue
+        except RefusedError:
+            pass
+        beside = [runs[j] for j in (k - 1, k) if 0 <= j < len(runs)]
+        lo, hi = min(beside, key=lambda run: run[1] - run[0])
+        source = "rest" if k == 0 else f"row {origin[runs[k - 1][1] - 1] + 1}"
+        target = "rest" if k == len(runs) else f"row {origin[runs[k][0]] + 1}"
+        for row in range(lo, hi):
+            bad.append(row)
+            reports[row] = RowReport(row, True, 0.0, 0.0, 0.0, 0.0, [{
+                "constraint": f"positioning move from {source} to {target}: no path through feasible states",
+                "value": None, "limit": None}])
+    return np.unique(np.array(bad, dtype=int)), reports
 
 
 def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):

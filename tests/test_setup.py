@@ -322,3 +322,31 @@ def test_setups_search_on_past_a_placement_whose_rows_no_run_reaches(seed, tmp_p
     assert [s.rows.tolist() for s in result.setups] == [[3, 4]]
     assert result.unreachable.tolist() == [0, 1, 2, 5, 6, 7, 8, 9]
     assert sorted(result.cut_off) == [0, 1, 2, 5, 6, 7]
+
+
+def test_a_positioning_move_plan_refuses_drops_the_shorter_run_beside_it(seed, tmp_path, monkeypatch):
+    """Three runs of the line (rows 41-45, 56-58, 66-75, 1-based): when the move from the
+    first run to the second is refused (scripted: the second move planned), the second,
+    the shorter, goes back with that move named, and the move from the first to the third
+    plans, so the first and third are kept."""
+    import importlib
+
+    import pmcam.plannable
+    from pmcam.errors import RefusedError
+    moves = importlib.import_module("pmcam.timing.positioning")     # (pmcam.timing.positioning: the function)
+    toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
+    real, calls = moves.positioning, []
+
+    def positioning(*args, **kwargs):
+        calls.append(len(calls))
+        if len(calls) == 2:
+            raise RefusedError("scripted")
+        return real(*args, **kwargs)
+    monkeypatch.setattr(moves, "positioning", positioning)
+    rows = np.concatenate([np.arange(40, 45), np.arange(55, 58), np.arange(65, 75)])
+    kept, dropped = pmcam.plannable.plannable_rows(seed.with_retract(0.05), toolpath, rows)
+    np.testing.assert_array_equal(kept, np.concatenate([np.arange(40, 45), np.arange(65, 75)]))
+    assert [r.row for r in dropped] == list(range(55, 58)) and all(r.feasible for r in dropped)
+    assert {r.violations[0]["constraint"] for r in dropped} == {
+        "positioning move from row 45 to row 56: no path through feasible states"}
+    assert len(calls) == 4 + 3                      # rest, three runs, rest; then rest, two runs, rest
