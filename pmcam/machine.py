@@ -138,12 +138,15 @@ class Machine:
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
     def with_workpiece(self, workpiece_in_base: np.ndarray) -> "Machine":
-        """A copy whose workpiece frame is ``workpiece_in_base`` (4, 4), base frame."""
-        workpiece = np.array(workpiece_in_base, dtype=float)
-        pose = transforms_to_poses(workpiece[None])[0]
+        """A copy whose workpiece frame is ``workpiece_in_base`` (4, 4), base frame, as a
+        machine file that sets its origin and ZYZ angles (deg) gives it: the frame of those
+        numbers (equal to ``workpiece_in_base`` to round-off), so that a file written with
+        them exactly (:mod:`pmcam.setup_files`) loads the very same machine."""
+        pose = transforms_to_poses(np.array(workpiece_in_base, dtype=float)[None])[0]
         settings = copy.deepcopy(self.settings)
         settings["workpiece"]["origin"] = [float(v) for v in pose[:3]]
         settings["workpiece"]["zyz_deg"] = [float(v) for v in np.degrees(pose[3:])]
+        workpiece = _frame(settings, "workpiece", "origin", self.name)
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
     def with_retract(self, retract: float) -> "Machine":

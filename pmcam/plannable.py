@@ -17,7 +17,7 @@ from .machine import Machine
 from .resolve import PathPoses, ResolutionSettings, StateSpace
 from .resolve.diagnostics import check_rows
 from .resolve.results import RowReport
-from .toolpath import Toolpath
+from .toolpath import Toolpath, as_written
 
 
 #: Resolutions of a setup's rows, each dropping what the last one could not follow. The
@@ -31,13 +31,14 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     """The rows of ``rows`` (of ``toolpath``, on the placed ``machine``) that one continuous
     choice reaches: the setup's toolpath (:meth:`Toolpath.linked`: runs of consecutive rows,
     each entered and left backed off the machine's retract along the tool axis) resolved as
-    ``pmcam plan`` resolves it, round by round (up to PLAN_ROUNDS drops, each resolved
+    ``pmcam plan`` resolves it (from the file ``pmcam setup`` writes:
+    :func:`pmcam.toolpath.as_written`), round by round (up to PLAN_ROUNDS drops, each resolved
     again: rows still failing after the last go back whole), each round dropping from
     ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
-    where the choice goes through, the rows where it changes branch and the tool cannot
-    back off or come back (:func:`_stuck_switches`), else the shorter run at each
+    where the choice goes through, the rows where it changes branch and the plan's
+    reconfiguration is refused (:func:`_stuck_switches`), else the shorter run at each
     positioning move that ``pmcam plan`` refuses (:func:`_refused_moves`); before each
     round, the run ends the tool cannot back off from at all (:func:`_backing_off`).
     Returns the rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
@@ -49,7 +50,7 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
         if not len(rows):
             break
         sub, origin, _ = toolpath.linked(rows, machine.retract)
-        resolution = resolve(machine, sub, settings, compare=False)
+        resolution = resolve(machine, as_written(sub, machine), settings, compare=False)
         if resolution.ok:
             bad, reports = _stuck_switches(machine, resolution, settings)
             if not len(bad):
@@ -144,7 +145,7 @@ def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: Resolutio
     while len(rows):
         sub, origin, backed = toolpath.linked(rows, machine.retract)
         at = np.flatnonzero(backed)
-        reports = check_rows(StateSpace(machine, PathPoses(machine, sub), settings), settings, at)
+        reports = check_rows(StateSpace(machine, PathPoses(machine, as_written(sub, machine)), settings), settings, at)
         failed = [r for r in reports if not r.feasible]
         if not failed:
             return rows

@@ -19,8 +19,10 @@ def setup_file(machine_ref: str, name: str, placement: Placement, note: str = ""
     """The TOML of a machine file that inherits from ``machine_ref`` and sets the workpiece
     frame of ``placement``."""
     pose = transforms_to_poses(placement.workpiece_in_base[None])[0]
-    origin = ", ".join(f"{v:.9g}" for v in pose[:3])
-    zyz = ", ".join(f"{v:.9g}" for v in np.degrees(pose[3:]))
+    # every digit (repr): the file loads the machine the setup was checked on
+    # (Machine.with_workpiece), where a back-off may pass a limit by 1e-9
+    origin = ", ".join(repr(float(v)) for v in pose[:3])
+    zyz = ", ".join(repr(float(v)) for v in np.degrees(pose[3:]))
     q = placement.q
     lines = [f"# written by pmcam setup{': ' + note if note else ''}",
              f"# placement: toolpath centre at ({q[0]:.6g}, {q[1]:.6g}, {q[2]:.6g}), yaw {q[3]:.4g} deg, "

@@ -52,7 +52,9 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     written = tmp_path / "back.toml"
     written.write_text(setup_file("seed", "back", found))
     back = read_machine(written)
-    np.testing.assert_allclose(back.workpiece_in_base, found.workpiece_in_base, atol=1e-8)
+    np.testing.assert_allclose(back.workpiece_in_base, found.workpiece_in_base, atol=1e-12)
+    # bit for bit the machine the setups' checks run on (a back-off may pass a limit by 1e-9)
+    np.testing.assert_array_equal(back.workpiece_in_base, seed.with_workpiece(found.workpiece_in_base).workpiece_in_base)
     assert back.settings["actuators"] == seed.settings["actuators"] and back.name == "back"
     check = run_check(SAMPLES / "helix_5axis.csv", CheckOptions(InputOptions(machine=str(written))))
     assert check.infeasible == 0                                   # pmcam check agrees, row by row

@@ -41,7 +41,7 @@ from .gcode_reader import DIALECTS, read_gcode
 from .model import Toolpath, unit_scale
 from .rows import Rows
 
-__all__ = ["FORMATS", "Toolpath", "beyond_reach", "detect_format", "read_toolpath", "unit_scale", "write_csv"]
+__all__ = ["FORMATS", "Toolpath", "beyond_reach", "detect_format", "as_written", "read_toolpath", "unit_scale", "write_csv"]
 
 #: Toolpath formats (``--format``): "auto" chooses by content.
 FORMATS = ("auto", "csv", "apt", *DIALECTS)
@@ -140,3 +140,13 @@ def _not_utf8(path: Path) -> ToolpathError:
                 return ToolpathError(path, lineno, col, f"byte 0x{raw[exc.start]:02x} is not UTF-8 text "
                                                         "(save the file as UTF-8)")
     return ToolpathError(path, None, None, "not UTF-8 text")
+
+
+def as_written(toolpath: Toolpath, machine: Machine) -> Toolpath:
+    """``toolpath`` as ``pmcam plan`` reads it back from :func:`write_csv` (its numbers
+    rounded as written, its axes made unit again): what is checked on it holds for the
+    file (:mod:`pmcam.plannable`, where a back-off may pass a limit by 1e-9)."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        write_csv(Path(tmp) / "rows.csv", toolpath)
+        return read_toolpath(Path(tmp) / "rows.csv", machine)
