@@ -76,13 +76,16 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
 
 
 def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
-    """The rows (of the resolved path) where it changes branch and the tool cannot back off
-    or come back along its axis (:func:`pmcam.timing.reconfigure.legs`), and their
-    RowReports (the row is feasible; "reconfiguration: the tool cannot back off" or "...
-    come back"): dropped, the run splits there, and the split's own back-offs, rows of the
+    """The rows (of the resolved path) where it changes branch and ``pmcam plan`` refuses
+    the reconfiguration (:func:`pmcam.timing.reconfigure.reconfiguration`, default timing):
+    the tool cannot back off or come back along its axis, or no move joins the branches
+    beyond the retract plane; and their RowReports (the row is feasible; "reconfiguration:
+    the tool cannot back off", "... come back" or "reconfiguration: no move joins the
+    branches"): dropped, the run splits there, and the split's own back-offs, rows of the
     linked path, are resolved like any."""
+    from .errors import RefusedError
     from .timing import TimingSettings
-    from .timing.reconfigure import legs
+    from .timing.reconfigure import legs, reconfiguration
     bad, reports = [], {}
     for seg in resolution.segments:
         if seg.entry is None:
@@ -90,12 +93,15 @@ def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
         lo = seg.lo
         arrive = (resolution.actuators[lo], resolution.poses[lo], resolution.alpha[lo])
         leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
-        stuck = legs(machine, arrive, leave, TimingSettings(), settings)[-1]
-        if stuck:
-            bad.append(lo)
-            reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0,
-                                    [{"constraint": f"reconfiguration: the tool cannot {stuck}", "value": None,
-                                      "limit": None}])
+        try:
+            reconfiguration(machine, arrive, leave, TimingSettings(), settings, "")
+            continue
+        except RefusedError:
+            stuck = legs(machine, arrive, leave, TimingSettings(), settings)[-1]
+        bad.append(lo)
+        reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0, [{
+            "constraint": f"reconfiguration: the tool cannot {stuck}" if stuck else
+            "reconfiguration: no move joins the branches", "value": None, "limit": None}])
     return np.array(bad, dtype=int), reports
 
 

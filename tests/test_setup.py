@@ -224,6 +224,25 @@ def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
         time_plan(machine, toolpath, resolution)
 
 
+def test_a_switch_whose_change_of_branch_plan_refuses_is_a_stuck_switch(seed, monkeypatch):
+    """With a retract of 0.05 the tool backs off at the swing's switch (row 44, 1-based);
+    where no move joins the branches beyond the retract plane (scripted: the positioning
+    move refused), the row is stuck all the same, named for the move, not a leg."""
+    import pmcam.timing.reconfigure
+    from pmcam.errors import RefusedError
+    from pmcam.plannable import _stuck_switches
+    from pmcam.resolve import ResolutionSettings, resolve
+
+    def refused(*args, **kwargs):
+        raise RefusedError("scripted")
+    machine = seed.with_retract(0.05)
+    resolution = resolve(machine, read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed), compare=False)
+    monkeypatch.setattr(pmcam.timing.reconfigure, "positioning", refused)
+    rows, reports = _stuck_switches(machine, resolution, ResolutionSettings())
+    assert rows.tolist() == [43]
+    assert reports[43].feasible and reports[43].violations[0]["constraint"] == "reconfiguration: no move joins the branches"
+
+
 def line(path, length=3.0, n=121):
     """A five-axis line along x at z 2, the tool tilted 30 deg: longer than the workspace."""
     x = np.linspace(-length / 2, length / 2, n)
