@@ -57,8 +57,9 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     cut row is feasible, or as many as can be, with the best least dexterity. Writes a machine
     file that inherits from MACHINE and sets [workpiece] (then `pmcam plan -m SETUP.toml`), and
     the rows of each setup as a toolpath of its own when there are several. Each setup keeps the
-    rows one continuous choice reaches (the others go to the next setup); in its toolpath every
-    run of rows is entered and left backed off the machine's retract along the tool axis."""
+    rows one continuous choice reaches, with the reconfigurations and positioning moves that
+    plan will make (the others go to the next setup); in its toolpath every run of rows is
+    entered and left backed off the machine's retract along the tool axis."""
     from pmcam.io import write_json
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
