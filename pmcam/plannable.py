@@ -46,11 +46,10 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     rows = np.asarray(rows, dtype=int)
     dropped = {}
     for _ in range(PLAN_ROUNDS + 1):
-        rows = _backing_off(machine, toolpath, rows, settings, dropped)
+        rows, sub, origin = _backing_off(machine, toolpath, rows, settings, dropped)
         if not len(rows):
             break
-        sub, origin, _ = toolpath.linked(rows, machine.retract)
-        resolution = resolve(machine, as_written(sub, machine), settings, compare=False)
+        resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
             bad, reports = _stuck_switches(machine, resolution, settings)
             if not len(bad):
@@ -91,7 +90,7 @@ def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
         if seg.entry is None:
             continue
         lo = seg.lo
-        arrive = (resolution.actuators[lo], resolution.poses[lo], resolution.alpha[lo])
+        arrive = resolution.configuration(lo)
         leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
         try:
             reconfiguration(machine, arrive, leave, TimingSettings(), settings, "")
@@ -113,15 +112,12 @@ def _refused_moves(machine: Machine, resolution, origin, settings: ResolutionSet
     their RowReports (feasible; "positioning move from row a to row b: ...", rows of the
     toolpath, 1-based), so that the move goes to the run after it or from the one before."""
     from .errors import RefusedError
-    from .rest import rest_actuators
+    from .rest import rest_configuration
     from .timing import TimingSettings
     from .timing.positioning import positioning
     bounds = [seg.lo for seg in resolution.segments if seg.entry is None] + [len(resolution.poses)]
     runs = list(zip(bounds[:-1], bounds[1:]))
-    rest = (rest_actuators(machine), machine.rest_pose, machine.rest_alpha)
-
-    def at(row):
-        return resolution.actuators[row], resolution.poses[row], resolution.alpha[row]
+    rest, at = rest_configuration(machine), resolution.configuration
     bad, reports = [], {}
     for k in range(len(runs) + 1):
         start = rest if k == 0 else at(runs[k - 1][1] - 1)
@@ -147,17 +143,20 @@ def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: Resolutio
     """``rows`` less the ends of runs the tool cannot back off from (the backed-off pose
     infeasible on its own), run by run inwards until every back-off is feasible; each row
     dropped goes to ``dropped`` (row -> the RowReport of its back-off, constraints named
-    "back-off: ...")."""
+    "back-off: ..."). Returns those rows, their linked toolpath as written
+    (:func:`pmcam.toolpath.as_written`) and its rows' origin (:meth:`Toolpath.linked`; both
+    None where no row is left)."""
     while len(rows):
         sub, origin, backed = toolpath.linked(rows, machine.retract)
+        sub = as_written(sub, machine)
         at = np.flatnonzero(backed)
-        reports = check_rows(StateSpace(machine, PathPoses(machine, as_written(sub, machine)), settings), settings, at)
+        reports = check_rows(StateSpace(machine, PathPoses(machine, sub), settings), settings, at)
         failed = [r for r in reports if not r.feasible]
         if not failed:
-            return rows
+            return rows, sub, origin
         for r in failed:                # (the row is feasible: its back-off is not)
             dropped[int(origin[r.row])] = dataclasses.replace(
                 r, row=int(origin[r.row]), feasible=True,
                 violations=[{**v, "constraint": f"back-off: {v['constraint']}"} for v in r.violations])
         rows = np.setdiff1d(rows, [origin[r.row] for r in failed])
-    return rows
+    return rows, None, None

@@ -46,3 +46,8 @@ def load_machine(name_or_path: str | os.PathLike | None = None) -> Machine:
 def rest_actuators(machine: Machine) -> np.ndarray:
     """L1..L7 (7,) at the rest configuration."""
     return inverse_kinematics(machine.geometry, machine.rest_pose[None, :], [machine.rest_alpha]).actuators[0, 0]
+
+
+def rest_configuration(machine: Machine) -> tuple:
+    """The rest configuration as plans start and end in it: actuators (7,), pose (6,), alpha."""
+    return rest_actuators(machine), machine.rest_pose, machine.rest_alpha

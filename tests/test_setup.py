@@ -263,11 +263,13 @@ def test_a_run_ends_only_where_the_tool_can_back_off(seed, tmp_path):
     from pmcam.plannable import _backing_off
     toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
     dropped = {}
-    kept = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)
+    kept, sub, origin = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)
     np.testing.assert_array_equal(kept, np.arange(34, 99))
     assert {row: (r.feasible, r.violations[0]["constraint"]) for row, r in dropped.items()} == \
         {row: (True, "back-off: real_L4") for row in (99, 100, 101)}
-    assert len(_backing_off(seed.with_retract(0.05), toolpath, np.arange(34, 102), ResolutionSettings(), {})) == 68
+    # the kept rows' run, entered and left backed off: what the resolution then reads
+    assert len(sub.positions) == len(origin) == 65 + 2 and origin[0] == origin[1] == 34 and origin[-1] == 98
+    assert len(_backing_off(seed.with_retract(0.05), toolpath, np.arange(34, 102), ResolutionSettings(), {})[0]) == 68
 
 def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_file_check_takes(tmp_path):
     path = line(tmp_path / "line.csv")

@@ -122,6 +122,10 @@ class Resolution:
     def feasible(self) -> np.ndarray:
         return self.worst >= 0
 
+    def configuration(self, row: int) -> tuple:
+        """The machine's configuration at ``row`` (0-based): actuators (7,), pose (6,), alpha."""
+        return self.actuators[row], self.poses[row], self.alpha[row]
+
     @property
     def reconfigurations(self) -> list[int]:
         """Rows (0-based) where the cut stops to change branch (segments that begin there)."""

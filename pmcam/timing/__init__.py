@@ -34,7 +34,7 @@ from ..errors import RefusedError
 from ..frames import wrap_angle
 from ..machine import Machine
 from ..resolve import Resolution
-from ..rest import rest_actuators
+from ..rest import rest_configuration
 from ..toolpath import Toolpath
 from .cutting import time_cut
 from .feed import feed_report, merge_reductions
@@ -121,8 +121,7 @@ class _Plan:
                                  f"the feed is reduced ({red['limit']})"))
 
     def at(self, row: int):
-        r = self.resolution
-        return r.actuators[row], r.poses[row], r.alpha[row]
+        return self.resolution.configuration(row)
 
 
 def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
@@ -132,7 +131,7 @@ def time_plan(machine: Machine, toolpath: Toolpath, resolution: Resolution,
     settings = settings or TimingSettings()
     if not resolution.ok:
         raise RefusedError("the path was not resolved feasibly; nothing to time")
-    rest = (rest_actuators(machine), machine.rest_pose, machine.rest_alpha)
+    rest = rest_configuration(machine)
     plan = _Plan(machine, settings, resolution)
     current, current_row = rest, None
     for seg in resolution.segments:
