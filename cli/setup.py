@@ -8,6 +8,14 @@ import click
 from .options import LENGTH_UNITS, format_options, machine_option, numbers, toolpath_argument
 
 
+def _writes_over(toolpath, stem: Path) -> bool:
+    """Whether a setup's rows file (STEM.csv, STEM-2.csv, ...) would be the toolpath read."""
+    import re
+    read = Path(toolpath).resolve()
+    return read.parent == stem.resolve().parent and bool(
+        re.fullmatch(re.escape(stem.stem) + r"(-\d+)?\.csv", read.name))
+
+
 _pair = numbers("MIN,MAX", lambda v: v[0] <= v[1], "MIN <= MAX")
 
 
@@ -55,8 +63,8 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     """Find where to place the workpiece: the toolpath's centre (x, y, z), a rotation about the
     base z axis and a tilt of the part, within the machine file's [setup] bounds, so that every
     cut row is feasible, or as many as can be, with the best least dexterity. Writes a machine
-    file that inherits from MACHINE and sets [workpiece] (then `pmcam plan -m SETUP.toml`), and
-    the rows of each setup as a toolpath of its own when there are several. Each setup keeps the
+    file that inherits from MACHINE and sets [workpiece], and the rows of each setup as a
+    toolpath of its own (then `pmcam plan SETUP.csv -m SETUP.toml`). Each setup keeps the
     rows one continuous choice reaches, with the reconfigurations and positioning moves that
     plan will make (the others go to the next setup); in its toolpath every run of rows is
     entered and left backed off the machine's retract along the tool axis."""
@@ -74,6 +82,10 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     path = read_toolpath(toolpath, m, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
     bounds = Bounds.of(m, centre_x, centre_y, centre_z, yaw, tilt_max)
     stem = Path(output) if output else Path(Path(toolpath).stem + "-setup.toml")
+    if _writes_over(toolpath, stem):
+        raise click.BadParameter(f"{stem} would write the setups' rows over the toolpath {toolpath} "
+                                 f"({stem.stem}.csv, {stem.stem}-2.csv, ...); choose another name",
+                                 param_hint="'-o' / '--output'")
     search = dict(seed=seed, evaluations=evaluations, seconds=seconds, sample=sample, jobs=jobs or 0,
                   scheduler=scheduler)
     with progress_bar(ctx, "setup", evaluations, grow=True) as update:
@@ -85,19 +97,18 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         target = stem if k == 1 else stem.with_name(f"{stem.stem}-{k}{stem.suffix}")
         name = f"{m.name}-{Path(toolpath).stem}-setup{'' if len(result.setups) == 1 else k}"
         write_setup_file(target, machine, name, s.placement, f"{Path(toolpath).name}, setup {k} of {len(result.setups)}")
-        rows_file = None
-        if len(result.setups) > 1 or len(result.unreachable):
-            rows_file = target.with_suffix(".csv")
-            write_csv(rows_file, path.linked(s.rows, m.retract)[0])
+        # the rows as the setup's check resolved them (one setup that holds every row too:
+        # the original file's own links between runs were not checked)
+        rows_file = target.with_suffix(".csv")
+        write_csv(rows_file, path.linked(s.rows, m.retract)[0])
         q = s.placement.q
-        entries.append({"machine_file": str(target), "toolpath": str(rows_file or toolpath), "rows": len(s.rows),
+        entries.append({"machine_file": str(target), "toolpath": str(rows_file), "rows": len(s.rows),
                         "centre": q[:3].tolist(), "yaw_deg": float(q[3]), "tilt_deg": q[4:].tolist(),
                         "min_dexterity": s.placement.min_dexterity, "mean_dexterity": s.placement.mean_dexterity})
         click.echo(f"setup {k}: {len(s.rows)} of {cut} cut rows; toolpath centre at ({q[0]:.4g}, {q[1]:.4g}, "
                    f"{q[2]:.4g}) {m.length_unit}, yaw {q[3]:.1f} deg, tilt ({q[4]:.1f}, {q[5]:.1f}) deg; least "
                    f"dexterity {s.placement.min_dexterity:.3f}, mean {s.placement.mean_dexterity:.3f}")
-        unit = f" --units {units}" if units and rows_file is None else ""   # (the rows file is in the machine unit)
-        click.echo(f"  pmcam plan {rows_file or toolpath} -m {target}{unit}")
+        click.echo(f"  pmcam plan {rows_file} -m {target}")     # (the rows file is in the machine unit)
     share = (cut - len(result.unreachable)) / cut if cut else 0.0
     click.echo(f"{len(result.setups)} setup(s) cover {cut - len(result.unreachable)} of {cut} cut rows ({share:.1%}) "
                f"in {result.seconds:.1f} s")

@@ -297,6 +297,27 @@ def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_fil
     assert bad.exit_code == 2 and "expected at least 1, got 0" in bad.output
 
 
+def test_one_setup_that_holds_every_row_writes_the_rows_its_check_planned(tmp_path):
+    """One setup holds the short line: its rows are written too, linked as the setups' check
+    resolved them (backed off at the run's ends), and the printed command plans that file."""
+    path = line(tmp_path / "short.csv", length=0.4, n=21)
+    over = CliRunner().invoke(cli, ["setup", str(path), "-o", str(tmp_path / "short.toml")])
+    assert over.exit_code == 2 and (f"Invalid value for '-o' / '--output': {tmp_path / 'short.toml'} would write the "
+                                    f"setups' rows over the toolpath {path} (short.csv, short-2.csv, ...); choose "
+                                    "another name") in " ".join(over.output.split())
+    original = path.read_text()
+    out = tmp_path / "placed.toml"
+    result = CliRunner().invoke(cli, ["setup", str(path), "-o", str(out), "--tilt-max", "0", "--evaluations", "80",
+                                      "--sample", "21", "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    assert f"pmcam plan {out.with_suffix('.csv')} -m {out}\n" in result.output
+    written = read_toolpath(out.with_suffix(".csv"), read_machine(out))
+    assert len(written) == 21 + 2 and int(np.sum(written.rapid)) == 1    # a rapid to the approach, a back-off
+    plan = CliRunner().invoke(cli, ["plan", str(out.with_suffix(".csv")), "-m", str(out), "-o", str(tmp_path / "s.mcap")])
+    assert plan.exit_code == 0, plan.output
+    assert path.read_text() == original                               # the toolpath read is left as it was
+
+
 def test_plan_setup_auto_places_the_part_and_plans_with_the_written_file(tmp_path):
     """The helix moved 0.9 along x by its machine file: infeasible as it stands, planned
     after --setup auto, with the setup file beside the log."""
