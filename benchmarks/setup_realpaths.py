@@ -1,7 +1,7 @@
 """Issue 15: `pmcam setup` on the four real toolpaths of ../shared/realpaths, on seed-dm with
 the straight tool and with the tool at 35 deg (samples/seed-dm-tilted-tool.toml).
 
-Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan] [--only TEXT]``.
+Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan] [--only TEXT] [--tool straight|tilted]``.
 Prints, per file and tool: the share of cut rows feasible with the part's centre at
 (0, 0, 2.1) dm and no turn, with the best single placement (and its search time), the best
 placement of a search that counts either working mode as the issue's reference model did
@@ -37,6 +37,7 @@ def main():
     parser.add_argument("--plan", action="store_true", help="plan every setup found")
     parser.add_argument("--only", action="append", default=[], metavar="TEXT",
                         help="only the toolpaths whose file name contains TEXT (repeatable)")
+    parser.add_argument("--tool", choices=["straight", "tilted"], help="only the straight or the tilted tool")
     args = parser.parse_args()
     print(f"{'toolpath':<36} {'tool':<10} {'rows':>6} {'centred':>8} {'best':>7} {'either':>7} {'search s':>9} "
           f"{'either search':>14} {'setups':>7} {'covered':>8} {'setups s':>9}{'  planned' if args.plan else ''}")
@@ -44,6 +45,8 @@ def main():
         if args.only and not any(text in name for text in args.only):
             continue
         for label, machine_ref in MACHINES:
+            if args.tool and not label.startswith(args.tool):
+                continue
             machine = load_machine(machine_ref)
             toolpath = read_toolpath(Path(args.dir) / name, machine, units)
             rows = cut_rows(toolpath)
