@@ -115,6 +115,11 @@ def timing_options(f):
     f = click.option("--angle-tolerance", type=click.FloatRange(min=0, min_open=True, max=90),
                      default=default(T, "angle_tolerance"), show_default=True,
                      help="Largest tool-axis deviation from the programmed path, deg.")(f)
+    f = click.option("--blend-max-deg", type=click.FloatRange(min=0, max=175), default=default(T, "blend_max_deg"),
+                     show_default=True,
+                     help="Sharpest corner blended within the tolerances instead of stopping there (turn of "
+                          "the actuator path, deg; up to 175: a reversal always stops). Sharper blends keep the "
+                          "tool moving and cost some time at the jerk limit.")(f)
     f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
                      show_default=True, help="Output samples per second.")(f)
     f = click.option("--start-time", callback=_parse_start_time, metavar="TIME",
@@ -156,7 +161,8 @@ def plan_options_from(kw: dict, **outputs):
     from pmcam.timing import TimingSettings
     resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
     timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"),
-                            angle_tolerance=kw.pop("angle_tolerance"), rate=kw.pop("rate"))
+                            angle_tolerance=kw.pop("angle_tolerance"), blend_max_deg=kw.pop("blend_max_deg"),
+                            rate=kw.pop("rate"))
     inputs = dataclasses.replace(inputs_from(kw), tolerance=timing.tolerance)
     return PlanOptions(inputs=inputs, resolution=resolution, timing=timing,
                        logging=LogSettings(log_rate=kw.pop("log_rate"), start_time=time_base(kw.pop("start_time")) / 1e9),

@@ -6,8 +6,8 @@ CORNER_DEG (:func:`corner_rows`). Around a corner at path parameter s_c the spli
 no point inside its window ``(s_c - L, s_c + L)``: one cubic spans it from the window's
 edges, which lie on the legs, and cuts the corner by about ``L sin(turn) / 4``. L starts at what the tolerances allow for the
 turn, at most half the way to the neighbouring corner or the segment's end, and halves
-where the blend, measured, breaks a tolerance. At a turn of more than BLEND_MAX_DEG
-(a reversal among them) the machine stops, as it does where no blend holds the
+where the blend, measured, breaks a tolerance. At a turn of more than the settings'
+``blend_max_deg`` (BLEND_MAX_DEG by default, at most REVERSAL_DEG: a reversal) the machine stops, as it does where no blend holds the
 tolerances and where a corner has too little room (:func:`window_half_lengths`).
 
 Measuring (:func:`polyline_deviation`): the TCP's distance to the programmed path and
@@ -25,10 +25,12 @@ import numpy as np
 from .. import store
 
 #: A turn of the row chords (actuator space) beyond this is a corner; one beyond
-#: BLEND_MAX_DEG is a stop. (Measured on zig-zags of 15 to 135 deg turns: below 45 deg a
-#: blend is faster than a stop at the jerk limit, from 60 deg on the jerk-limited
-#: profile round a blend within 0.001 took longer than stopping.)
-CORNER_DEG, BLEND_MAX_DEG = 10.0, 45.0
+#: BLEND_MAX_DEG (the default of ``TimingSettings.blend_max_deg``) is a stop. (Measured on
+#: zig-zags of 15 to 135 deg turns: below 45 deg a blend is faster than a stop at the jerk
+#: limit, from 60 deg on the jerk-limited profile round a blend within 0.001 took longer
+#: than stopping: 2 to 4 % on zig-zags of 90 and 135 deg, 8 % on the raster sample's cut.)
+#: A turn beyond REVERSAL_DEG is a reversal, always a stop.
+CORNER_DEG, BLEND_MAX_DEG, REVERSAL_DEG = 10.0, 45.0, 175.0
 #: First half-length: WINDOW_GAIN tolerance / sin(turn). Spline points on the legs at
 #: these half-lengths beyond the window's edges (graded points, 0.5, 1, 2, ... half-lengths
 #: out, held the legs straight but made the third derivative ring there: slower at the
@@ -77,22 +79,23 @@ def corner_rows(actuators, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(rows).astype(int), np.concatenate(turns)
 
 
-def window_half_lengths(s_corner, turn_deg, s_ends, tolerance, angle_tolerance_deg, r, spacing):
+def window_half_lengths(s_corner, turn_deg, s_ends, tolerance, angle_tolerance_deg, r, spacing,
+                        blend_max_deg: float = BLEND_MAX_DEG):
     """Blend half-lengths L (c,) in s for corners at s_corner (c,) turning by turn_deg,
     and the smallest worth blending (c,). The first: WINDOW_GAIN times what the cut
     ``L sin(turn) / 4`` allows within the TCP tolerance and, the path parameter counting
     a turn of the tool frame at radius r, within the angle tolerance; at most half the
     spline spacing. A corner with less room than MIN_SHARE of that (half the way to the
     neighbouring corners and to the segment's ends s_ends (2,)), or a turn beyond
-    BLEND_MAX_DEG, stops instead: at the jerk limit, crawling round a tight blend takes
-    longer than stopping (L = 0 there)."""
+    ``blend_max_deg`` (or REVERSAL_DEG), stops instead: at the jerk limit, crawling round a
+    tight blend takes longer than stopping (L = 0 there)."""
     sin = np.maximum(np.sin(np.radians(np.minimum(turn_deg, 90.0))), 0.1)
     ideal = np.minimum(WINDOW_GAIN * np.minimum(tolerance, r * math.radians(angle_tolerance_deg)) / sin, spacing / 2)
     gaps = np.diff(np.concatenate([[s_ends[0]], s_corner, [s_ends[1]]]))
     room = np.minimum(gaps[:-1], gaps[1:]) / 2
     smallest = MIN_SHARE * ideal
     half = np.minimum(ideal, room)
-    half[(half < smallest) | (turn_deg > BLEND_MAX_DEG)] = 0.0
+    half[(half < smallest) | (turn_deg > min(blend_max_deg, REVERSAL_DEG))] = 0.0
     return half, smallest
 
 

@@ -269,7 +269,8 @@ def time_cut(machine: Machine, toolpath: Toolpath, resolution: Resolution, lo: i
     rows_c, turns = corner_rows(resolution.actuators, lo, hi)
     s_c = s_all[rows_c - lo]
     half, floor = window_half_lengths(s_c, turns, (s_all[0], s_all[-1]), settings.tolerance,
-                                      settings.angle_tolerance, machine.geometry.r, cut.spacing)
+                                      settings.angle_tolerance, machine.geometry.r, cut.spacing,
+                                      settings.blend_max_deg)
     for _ in range(SAMPLE_ROUNDS + 1):
         pts, stops, windows, interval, tcp, devs, inserted = _fit(cut, s_c, rows_c, half, floor, settings)
         sigma = _arc_length(pts, interval, tcp)

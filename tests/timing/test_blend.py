@@ -26,14 +26,14 @@ def zigzag(turns_deg, leg=0.05, points=40):
     return np.array(rows)
 
 
-def planned(tmp_path, seed, turns):
+def planned(tmp_path, seed, turns, settings=TimingSettings()):
     rows = zigzag(turns)
     path = tmp_path / "zigzag.csv"
     np.savetxt(path, np.column_stack([rows, np.tile(AXIS, (len(rows), 1))]), fmt="%.9f", delimiter=",",
                header="x,y,z,i,j,k", comments="")
     tp = read_toolpath(path, seed)
     res = resolve(seed, tp, compare=False)
-    return tp, res, time_plan(seed, tp, res)
+    return tp, res, time_plan(seed, tp, res, settings)
 
 
 def test_polyline_deviation_is_the_distance_to_the_nearest_segment_and_the_axis_angle_there():
@@ -111,16 +111,19 @@ def test_corner_rows_are_the_rows_where_the_chords_turn():
     assert CORNER_DEG > 5.0
 
 
-def _output_deviation(machine, tp, res, timing):
+def _output_deviation(machine, tp, res, timing, settings=TimingSettings()):
     """TCP and tool-axis deviations (from the programmed polyline) of every cutting
-    output sample, by forward kinematics."""
+    output sample, by forward kinematics, at the programmed point where they are jointly
+    smallest against the tolerances (unit weights chose the point nearest in axis where
+    the axis turns at a corner, and reported the TCP far from it)."""
     s = timing.samples
     cut = np.flatnonzero(np.isfinite(s.row))
     row = np.asarray(s.row)[cut]
     fk = forward_kinematics(machine.geometry, np.asarray(s.position)[cut], np.asarray(res.poses)[np.floor(row).astype(int)])
     assert fk.converged.all()
     tool = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
-    return polyline_deviation(tp.positions, np.asarray(tp.axes), 0, len(tp), row, tool[:, :3, 3], tool[:, :3, 2]), cut
+    return polyline_deviation(tp.positions, np.asarray(tp.axes), 0, len(tp), row, tool[:, :3, 3], tool[:, :3, 2],
+                              (settings.tolerance, settings.angle_tolerance)), cut
 
 
 def _speed_at_rows(timing, rows):
@@ -156,6 +159,29 @@ def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
     np.testing.assert_allclose(_speed_at_rows(timing, [39, 78]), 0.0, atol=1e-9)
     (dev, ang), _ = _output_deviation(seed, tp, res, timing)
     assert dev.max() <= TimingSettings().tolerance and ang.max() <= TimingSettings().angle_tolerance
+
+
+@pytest.mark.parametrize("turn", [60.0, 90.0, 135.0, 180.0])
+def test_with_blend_max_deg_175_sharp_corners_are_blended_within_the_tolerances_and_reversals_stop(
+        tmp_path, seed, turn):
+    """--blend-max-deg 175: the 60, 90 and 135 deg corners are rounded without stopping,
+    every cutting output sample within both tolerances and every limit held; a reversal
+    still stops, on the programmed path."""
+    settings = TimingSettings(blend_max_deg=175.0)
+    tp, res, timing = planned(tmp_path, seed, [turn, turn], settings)
+    reversal = turn == 180.0
+    assert (timing.blends, timing.stops) == ((0, 2) if reversal else (2, 0))
+    speed = _speed_at_rows(timing, [39, 78])
+    if reversal:
+        np.testing.assert_allclose(speed, 0.0, atol=1e-9)
+    else:
+        assert speed.min() > 0.0
+    (dev, ang), _ = _output_deviation(seed, tp, res, timing)
+    assert dev.max() <= settings.tolerance and ang.max() <= settings.angle_tolerance
+    assert (dev.max() > 0.1 * settings.tolerance) != reversal      # the corner is cut, not followed
+    s = timing.samples
+    v = np.diff(s.position, axis=0) * settings.rate
+    assert np.all(np.abs(v) <= seed.actuators.velocity_max * (1 + 1e-3))
 
 
 @pytest.fixture
