@@ -118,8 +118,8 @@ def timing_options(f):
     f = click.option("--blend-max-deg", type=click.FloatRange(min=0, max=175), default=default(T, "blend_max_deg"),
                      show_default=True,
                      help="Sharpest corner blended within the tolerances instead of stopping there (turn of "
-                          "the actuator path, deg; up to 175: a reversal always stops). Sharper blends keep the "
-                          "tool moving and cost some time at the jerk limit.")(f)
+                          "the actuator path, deg; a reversal, beyond 175, always stops). Below 45 a blend is "
+                          "faster than a stop; beyond, within a few percent either way.")(f)
     f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
                      show_default=True, help="Output samples per second.")(f)
     f = click.option("--start-time", callback=_parse_start_time, metavar="TIME",

@@ -7,7 +7,7 @@ no point inside its window ``(s_c - L, s_c + L)``: one cubic spans it from the w
 edges, which lie on the legs, and cuts the corner by about ``L sin(turn) / 4``. L starts at what the tolerances allow for the
 turn, at most half the way to the neighbouring corner or the segment's end, and halves
 where the blend, measured, breaks a tolerance. At a turn of more than the settings'
-``blend_max_deg`` (BLEND_MAX_DEG by default, at most REVERSAL_DEG: a reversal) the machine stops, as it does where no blend holds the
+``blend_max_deg`` (at most REVERSAL_DEG, the default: a reversal) the machine stops, as it does where no blend holds the
 tolerances and where a corner has too little room (:func:`window_half_lengths`).
 
 Measuring (:func:`polyline_deviation`): the TCP's distance to the programmed path and
@@ -24,13 +24,13 @@ import numpy as np
 
 from .. import store
 
-#: A turn of the row chords (actuator space) beyond this is a corner; one beyond
-#: BLEND_MAX_DEG (the default of ``TimingSettings.blend_max_deg``) is a stop. (Measured on
-#: zig-zags of 15 to 135 deg turns: below 45 deg a blend is faster than a stop at the jerk
-#: limit, from 60 deg on the jerk-limited profile round a blend within 0.001 took longer
-#: than stopping: 2 to 4 % on zig-zags of 90 and 135 deg, 8 % on the raster sample's cut.)
-#: A turn beyond REVERSAL_DEG is a reversal, always a stop.
-CORNER_DEG, BLEND_MAX_DEG, REVERSAL_DEG = 10.0, 45.0, 175.0
+#: A turn of the row chords (actuator space) beyond CORNER_DEG is a corner; one beyond
+#: REVERSAL_DEG a reversal, always a stop, and the default of
+#: ``TimingSettings.blend_max_deg``, beyond which the machine stops: every other corner is
+#: blended. (Measured against stopping at the jerk limit, within 0.001: below 45 deg a blend
+#: is faster; 60, 90, 135 and 170 deg zig-zags +0.4, +3.5, +1.8 and -2.2 %; the raster
+#: sample's cut +8 %, the reconfigure sample's -7.5 %.)
+CORNER_DEG, REVERSAL_DEG = 10.0, 175.0
 #: First half-length: WINDOW_GAIN tolerance / sin(turn). Spline points on the legs at
 #: these half-lengths beyond the window's edges (graded points, 0.5, 1, 2, ... half-lengths
 #: out, held the legs straight but made the third derivative ring there: slower at the
@@ -80,7 +80,7 @@ def corner_rows(actuators, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def window_half_lengths(s_corner, turn_deg, s_ends, tolerance, angle_tolerance_deg, r, spacing,
-                        blend_max_deg: float = BLEND_MAX_DEG):
+                        blend_max_deg: float = REVERSAL_DEG):
     """Blend half-lengths L (c,) in s for corners at s_corner (c,) turning by turn_deg,
     and the smallest worth blending (c,). The first: WINDOW_GAIN times what the cut
     ``L sin(turn) / 4`` allows within the TCP tolerance and, the path parameter counting

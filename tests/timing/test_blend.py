@@ -151,10 +151,10 @@ def test_gentle_corners_are_blended_within_the_tolerances_without_stopping(tmp_p
 
 
 @pytest.mark.parametrize("turn", [90.0, 135.0, 180.0])
-def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
-    """At 90 and 135 deg turns and at a reversal the cut stops at the corner row, where
-    the programmed path is followed exactly."""
-    tp, res, timing = planned(tmp_path, seed, [turn, turn])
+def test_with_blend_max_deg_45_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
+    """--blend-max-deg 45: at 90 and 135 deg turns and at a reversal the cut stops at the
+    corner row, where the programmed path is followed exactly."""
+    tp, res, timing = planned(tmp_path, seed, [turn, turn], TimingSettings(blend_max_deg=45.0))
     assert (timing.blends, timing.stops) == (0, 2)
     np.testing.assert_allclose(_speed_at_rows(timing, [39, 78]), 0.0, atol=1e-9)
     (dev, ang), _ = _output_deviation(seed, tp, res, timing)
@@ -162,13 +162,12 @@ def test_sharp_corners_and_reversals_are_stops(tmp_path, seed, turn):
 
 
 @pytest.mark.parametrize("turn", [60.0, 90.0, 135.0, 180.0])
-def test_with_blend_max_deg_175_sharp_corners_are_blended_within_the_tolerances_and_reversals_stop(
-        tmp_path, seed, turn):
-    """--blend-max-deg 175: the 60, 90 and 135 deg corners are rounded without stopping,
-    every cutting output sample within both tolerances and every limit held; a reversal
-    still stops, on the programmed path."""
-    settings = TimingSettings(blend_max_deg=175.0)
-    tp, res, timing = planned(tmp_path, seed, [turn, turn], settings)
+def test_sharp_corners_are_blended_within_the_tolerances_and_reversals_stop(tmp_path, seed, turn):
+    """By default the 60, 90 and 135 deg corners are rounded without stopping, every
+    cutting output sample within both tolerances and every limit held; a reversal stops,
+    on the programmed path."""
+    settings = TimingSettings()
+    tp, res, timing = planned(tmp_path, seed, [turn, turn])
     reversal = turn == 180.0
     assert (timing.blends, timing.stops) == ((0, 2) if reversal else (2, 0))
     speed = _speed_at_rows(timing, [39, 78])
@@ -221,9 +220,9 @@ def test_blends_walked_in_chunks_are_the_blends_walked_whole(tmp_path, seed):
     """Corner rows, blend windows and every output sample are the same with every array
     on disk and walked seven rows at a time."""
     from pmcam import store
-    whole = planned(tmp_path, seed, [30.0, 90.0, 30.0])[2]
+    whole = planned(tmp_path, seed, [30.0, 180.0, 30.0])[2]
     with store.limits(memory_rows=0, chunk_rows=7):
-        chunked = planned(tmp_path, seed, [30.0, 90.0, 30.0])[2]
+        chunked = planned(tmp_path, seed, [30.0, 180.0, 30.0])[2]
     assert (whole.blends, whole.stops) == (chunked.blends, chunked.stops) == (2, 1)
     for name in ("t", "position", "velocity", "acceleration", "row"):
         np.testing.assert_array_equal(np.asarray(getattr(chunked.samples, name)), np.asarray(getattr(whole.samples, name)))

@@ -182,13 +182,16 @@ def test_the_jerk_program_in_short_windows_equals_one_window(plans, monkeypatch)
     assert windowed.cutting_time == pytest.approx(timing.cutting_time, abs=2e-3)
 
 
-def test_the_raster_stops_at_its_corners_and_loses_little_more(plans):
+def test_the_raster_stops_at_its_corners_with_blend_max_deg_45_and_loses_little_more(plans):
     """The raster's stepovers turn the actuator path sharply: twelve corners (two at
     each of its six stepovers) and none inside the rows; the smooth paths have none.
-    The machine stops exactly there, and each jerk-limited stop and start costs about
-    a / j = 0.05 s more than the velocity- and acceleration-limited optimum's."""
+    With --blend-max-deg 45 the machine stops exactly there, and each jerk-limited stop
+    and start costs about a / j = 0.05 s more than the velocity- and acceleration-limited
+    optimum's."""
     from pmcam.timing import corners
-    machine, _, res, timing = plans["raster_5axis.csv"]
+    machine, tp, res, _ = plans["raster_5axis.csv"]
+    timing = time_plan(machine, tp, res, TimingSettings(blend_max_deg=45.0))
+    assert (timing.blends, timing.stops) == (0, 12)
     found = corners(res.actuators)
     np.testing.assert_array_equal(found, [r + d for r in (60, 121, 182, 243, 304, 365) for d in (0, 1)])
     for name in ("helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv"):
