@@ -30,7 +30,7 @@ import re
 
 from ..errors import ToolpathError
 from ..machine import Machine
-from .arcs import PLANES, arc_points, radius_centre
+from .arcs import PLANES, arc_points, offset_centre, radius_centre
 from .gcode_words import (END_M, PROGRAM, REFUSED_G, REFUSED_IDENTS, REFUSED_M, REFUSED_START, ROTARY, SKIP_G,
                           SKIP_IDENTS, SKIP_LINE, SKIP_M, SKIP_WORDS, UNITS_G, LineWords, ModalState, Token, tokens,
                           word_code, word_value)
@@ -354,14 +354,7 @@ class _Reader:
         if radius is not None:
             c = radius_centre(self.source, lineno, col, start, target, st.plane, clockwise, radius)
         else:
-            if centre[u] is None and centre[v] is None:
-                self.fail(lineno, col, "an arc needs its centre (I, J, K) or its radius (R)")
-            c = [start[i] + (centre[i] or 0.0) for i in range(3)]
-            r0 = math.hypot(start[u] - c[u], start[v] - c[v])
-            r1 = math.hypot(target[u] - c[u], target[v] - c[v])
-            if abs(r0 - r1) > 1e-3 * max(r0, r1) + 1e-9:
-                self.fail(lineno, col, f"the arc's end is not on its circle (radius {r0:.6g} at the start, "
-                                       f"{r1:.6g} at the end)")
+            c = offset_centre(self.source, lineno, col, start, target, st.plane, centre)
         tol = self.tolerance / self.file_scale()
         full = radius is None and math.hypot(target[u] - start[u], target[v] - start[v]) < 1e-12
         for point in arc_points(start, target, c, st.plane, clockwise, tol, full):
