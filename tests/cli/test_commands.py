@@ -301,19 +301,16 @@ def test_check_progress_rises_to_the_end_through_the_search_of_the_rows(path):
     assert any(f == pytest.approx(expected) for f in heard)
 
 
-def test_the_raster_samples_corners_are_blended_and_with_blend_max_deg_45_stops(tmp_path):
+def test_the_raster_samples_corners_are_blended_and_blend_max_deg_is_bounded_by_a_reversal(tmp_path):
     """The raster sample's twelve corners are rounded within --tolerance and
-    --angle-tolerance, none a stop, as its report gives; with --blend-max-deg 45 it stops
-    at each, on the programmed path; a bound beyond a reversal's is a usage error."""
-    for bound, expected in ((None, (12, 0)), ("45", (0, 12))):
-        report = tmp_path / "raster.json"
-        result = run("plan", SAMPLES / "raster_5axis.csv", *(["--blend-max-deg", bound] if bound else []),
-                     "-o", tmp_path / "raster.mcap", "--json", report)
-        assert result.exit_code == 0, result.output
-        timing = json.loads(report.read_text())["timing"]
-        assert (timing["blends"], timing["stops"]) == expected
-        assert timing["max_tcp_deviation"] <= 0.001 and timing["max_axis_deviation_deg"] <= 0.1
-        assert (timing["max_tcp_deviation"] > 0.5 * 0.001) == (bound is None)     # the corners cut
+    --angle-tolerance, none a stop, as its report gives (with --blend-max-deg 45 it stops
+    at each: tests/timing/test_timing.py); a bound beyond a reversal's is a usage error."""
+    report = tmp_path / "raster.json"
+    result = run("plan", SAMPLES / "raster_5axis.csv", "-o", tmp_path / "raster.mcap", "--json", report)
+    assert result.exit_code == 0, result.output
+    timing = json.loads(report.read_text())["timing"]
+    assert (timing["blends"], timing["stops"]) == (12, 0)
+    assert 0.5 * 0.001 < timing["max_tcp_deviation"] <= 0.001 and timing["max_axis_deviation_deg"] <= 0.1
     bad = run("plan", SAMPLES / "raster_5axis.csv", "--blend-max-deg", "180")
     assert bad.exit_code == 2
     assert "Invalid value for '--blend-max-deg': 180.0 is not in the range 0<=x<=175." in " ".join(bad.output.split())
