@@ -7,8 +7,9 @@ no point inside its window ``(s_c - L, s_c + L)``: one cubic spans it from the w
 edges, which lie on the legs, and cuts the corner by about ``L sin(turn) / 4``. L starts at what the tolerances allow for the
 turn, at most half the way to the neighbouring corner or the segment's end, and halves
 where the blend, measured, breaks a tolerance. At a turn of more than the settings'
-``blend_max_deg`` (at most REVERSAL_DEG, the default: a reversal) the machine stops, as it does where no blend holds the
-tolerances and where a corner has too little room (:func:`window_half_lengths`).
+``blend_max_deg`` (at most REVERSAL_DEG, the default: a reversal) the machine stops, as
+it does where no blend holds the tolerances and where a corner has too little room
+(:func:`window_half_lengths`).
 
 Measuring (:func:`polyline_deviation`): the TCP's distance to the programmed path and
 the tool axis's angle to the programmed axis, both at the one point of the path (near
@@ -80,15 +81,14 @@ def corner_rows(actuators, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def window_half_lengths(s_corner, turn_deg, s_ends, tolerance, angle_tolerance_deg, r, spacing,
-                        blend_max_deg: float = REVERSAL_DEG):
+                        blend_max_deg: float):
     """Blend half-lengths L (c,) in s for corners at s_corner (c,) turning by turn_deg,
     and the smallest worth blending (c,). The first: WINDOW_GAIN times what the cut
     ``L sin(turn) / 4`` allows within the TCP tolerance and, the path parameter counting
     a turn of the tool frame at radius r, within the angle tolerance; at most half the
     spline spacing. A corner with less room than MIN_SHARE of that (half the way to the
     neighbouring corners and to the segment's ends s_ends (2,)), or a turn beyond
-    ``blend_max_deg`` (or REVERSAL_DEG), stops instead: at the jerk limit, crawling round a
-    tight blend takes longer than stopping (L = 0 there)."""
+    ``blend_max_deg`` (or REVERSAL_DEG), stops instead (L = 0 there)."""
     sin = np.maximum(np.sin(np.radians(np.minimum(turn_deg, 90.0))), 0.1)
     ideal = np.minimum(WINDOW_GAIN * np.minimum(tolerance, r * math.radians(angle_tolerance_deg)) / sin, spacing / 2)
     gaps = np.diff(np.concatenate([[s_ends[0]], s_corner, [s_ends[1]]]))

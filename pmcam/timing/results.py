@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import store
+from .blend import REVERSAL_DEG
 
 
 @dataclass(frozen=True)
@@ -19,8 +20,8 @@ class TimingSettings:
     feed: float | None = None          # length units per minute; None: the file's, else the machine's
     tolerance: float = 0.001           # largest TCP deviation from the programmed path, length unit
     angle_tolerance: float = 0.1       # largest tool-axis deviation from the programmed path, deg
-    blend_max_deg: float = 175.0       # sharpest corner blended (actuator-space turn, deg; beyond
-                                       # pmcam.timing.blend.REVERSAL_DEG, a reversal, always a stop)
+    blend_max_deg: float = REVERSAL_DEG   # sharpest corner blended (actuator-space turn, deg;
+                                          # beyond REVERSAL_DEG, a reversal, always a stop)
     rate: float = 1000.0               # output samples per second
     margin: float = 0.995              # share of each velocity, acceleration and jerk limit planned for
     check_step: float = 0.005          # seconds between checks of a positioning move
