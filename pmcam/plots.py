@@ -167,12 +167,16 @@ def plan_plot_from_log(log_path, machine, path) -> None:
 
 
 def _cylinder_mesh(size, facets=12):
-    """(2 * facets, 3) points of a cylinder's side in its own frame, and its quads."""
+    """(2 * facets, 3) points of a cylinder in its own frame, and its faces, all quads (an
+    even ``facets``): the side's, and each cap as a fan of quads from its first point.
+    Every face has four points because matplotlib pads polygons of unequal length with
+    uninitialised memory, which it then projects (a spurious "overflow encountered in dot",
+    now and then, when the caps were 12-gons)."""
     a = np.linspace(0, 2 * np.pi, facets, endpoint=False)
     ring = np.column_stack([np.cos(a) * size["x"] / 2, np.sin(a) * size["y"] / 2, np.zeros(facets)])
     points = np.vstack([ring - [0, 0, size["z"] / 2], ring + [0, 0, size["z"] / 2]])
     quads = [[i, (i + 1) % facets, facets + (i + 1) % facets, facets + i] for i in range(facets)]
-    caps = [list(range(facets)), list(range(facets, 2 * facets))]
+    caps = [[base, base + i, base + i + 1, base + i + 2] for base in (0, facets) for i in range(1, facets - 2, 2)]
     return points, quads + caps
 
 

@@ -192,3 +192,23 @@ def test_inspect_renders_a_frame_of_the_scene(log, tmp_path):
     assert 0.03 < drawn.mean() < 0.6                          # a mechanism, not a blank or a blot
     result = CliRunner().invoke(cli, ["inspect", str(log), "--scene", str(out)])
     assert result.exit_code == 0 and "wrote the scene at t = " in result.output   # at the least dexterity
+
+
+def test_a_cylinders_faces_are_quads_that_tile_its_side_and_caps():
+    """Faces of one length (matplotlib pads unequal ones with uninitialised memory and
+    projects it): the side's 12 quads and each 12-gon cap as a fan of 5 quads whose areas
+    add up to the cap's."""
+    from pmcam.plots import _cylinder_mesh
+
+    points, faces = _cylinder_mesh({"x": 0.2, "y": 0.1, "z": 0.5})
+    assert len(points) == 24 and {len(f) for f in faces} == {4} and len(faces) == 12 + 2 * 5
+
+    def area(poly):                                   # a planar polygon's, by its vector area
+        p = points[poly]
+        return np.linalg.norm(sum(np.cross(p[i], p[(i + 1) % len(p)]) for i in range(len(p)))) / 2
+    gon = 12 / 2 * np.sin(2 * np.pi / 12) * 0.1 * 0.05              # the ellipse's inscribed 12-gon
+    for base in (0, 12):
+        caps = [f for f in faces[12:] if f[0] == base]
+        assert len(caps) == 5 and sum(area(f) for f in caps) == pytest.approx(gon, rel=1e-12)
+        assert set().union(*caps) == set(range(base, base + 12))
+    assert points[:12, 2] == pytest.approx(-0.25) and points[12:, 2] == pytest.approx(0.25)
