@@ -1,5 +1,5 @@
-"""Shared fixtures and helpers: the bundled samples, the seed machine and seeded random
-poses in its working region."""
+"""Shared fixtures and helpers: the bundled samples, the seed machine, seeded random
+poses in its working region and a zig-zag toolpath."""
 
 from pathlib import Path
 
@@ -15,6 +15,31 @@ def write_file(tmp_path, text: str, name: str = "input.txt") -> Path:
     """``text`` written to ``tmp_path / name``; the path."""
     path = tmp_path / name
     path.write_text(text)
+    return path
+
+
+#: The zig-zag's tool axis: tilted 35 deg from the base z axis, towards -y.
+ZIGZAG_AXIS = np.array([0.0, -np.sin(np.radians(35.0)), np.cos(np.radians(35.0))])
+
+
+def zigzag(turns_deg, leg=0.05, points=40):
+    """TCP rows (n, 3) of legs ``leg`` long joined by the given turns (deg), alternating
+    left and right, in the plane z = 2 (a 180 deg turn goes straight back)."""
+    rows, heading = [np.array([-0.15, -0.05, 2.0])], 0.0
+    for k, turn in enumerate(list(turns_deg) + [0.0]):
+        step = np.array([np.cos(heading), np.sin(heading), 0.0]) * leg / (points - 1)
+        base = rows[-1]
+        rows.extend(base + step * i for i in range(1, points))
+        heading += np.radians(turn) * (1 if k % 2 == 0 else -1)
+    return np.array(rows)
+
+
+def write_zigzag(path: Path, turns_deg) -> Path:
+    """The :func:`zigzag` of ``turns_deg`` as a five-axis CSV (x,y,z,i,j,k) at ``path``, the
+    tool at :data:`ZIGZAG_AXIS` on every row; the path."""
+    rows = zigzag(turns_deg)
+    np.savetxt(path, np.column_stack([rows, np.tile(ZIGZAG_AXIS, (len(rows), 1))]), fmt="%.9f", delimiter=",",
+               header="x,y,z,i,j,k", comments="")
     return path
 
 

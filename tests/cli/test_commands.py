@@ -5,7 +5,7 @@ from click.testing import CliRunner
 
 from pmcam_cli.main import cli
 
-from conftest import SAMPLES
+from conftest import SAMPLES, write_zigzag
 
 
 def run(*args):
@@ -317,16 +317,9 @@ def test_the_raster_samples_corners_are_blended_and_blend_max_deg_is_bounded_by_
 
 
 def test_blend_max_deg_below_a_corner_makes_it_a_stop(tmp_path):
-    """Two 90 deg corners of a zig-zag (three legs of 0.05, the tool at 35 deg): blended by
-    default (the raster above), stops with --blend-max-deg 45, as the report counts them."""
-    import numpy as np
-    legs = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])]
-    tcp = np.vstack([np.array([-0.15, -0.05, 2.0]) + sum(legs[:k], np.zeros(3)) * 0.05 + legs[k] * t
-                     for k in range(3) for t in np.linspace(0, 0.05, 40)[(k > 0):]])
-    axis = [0.0, -np.sin(np.radians(35.0)), np.cos(np.radians(35.0))]
-    path = tmp_path / "zigzag.csv"
-    np.savetxt(path, np.column_stack([tcp, np.tile(axis, (len(tcp), 1))]), fmt="%.9f", delimiter=",",
-               header="x,y,z,i,j,k", comments="")
+    """Two 90 deg corners of a zig-zag: blended by default (the raster above), stops with
+    --blend-max-deg 45, as the report counts them."""
+    path = write_zigzag(tmp_path / "zigzag.csv", [90.0, 90.0])
     result = run("plan", path, "--blend-max-deg", "45", "-o", tmp_path / "z.mcap", "--json", tmp_path / "z.json")
     assert result.exit_code == 0, result.output
     timing = json.loads((tmp_path / "z.json").read_text())["timing"]

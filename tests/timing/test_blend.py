@@ -11,27 +11,11 @@ from pmcam.timing import TimingSettings, time_plan
 from pmcam.timing.blend import CORNER_DEG, corner_rows, polyline_deviation
 from pmcam.toolpath import read_toolpath
 
-AXIS = np.array([0.0, -np.sin(np.radians(35.0)), np.cos(np.radians(35.0))])
-
-
-def zigzag(turns_deg, leg=0.05, points=40):
-    """TCP rows (n, 3) of legs ``leg`` long joined by the given turns (deg), alternating
-    left and right, in the plane z = 2 (a 180 deg turn goes straight back)."""
-    rows, heading = [np.array([-0.15, -0.05, 2.0])], 0.0
-    for k, turn in enumerate(list(turns_deg) + [0.0]):
-        step = np.array([np.cos(heading), np.sin(heading), 0.0]) * leg / (points - 1)
-        base = rows[-1]
-        rows.extend(base + step * i for i in range(1, points))
-        heading += np.radians(turn) * (1 if k % 2 == 0 else -1)
-    return np.array(rows)
+from conftest import write_zigzag, zigzag
 
 
 def planned(tmp_path, seed, turns, settings=TimingSettings()):
-    rows = zigzag(turns)
-    path = tmp_path / "zigzag.csv"
-    np.savetxt(path, np.column_stack([rows, np.tile(AXIS, (len(rows), 1))]), fmt="%.9f", delimiter=",",
-               header="x,y,z,i,j,k", comments="")
-    tp = read_toolpath(path, seed)
+    tp = read_toolpath(write_zigzag(tmp_path / "zigzag.csv", turns), seed)
     res = resolve(seed, tp, compare=False)
     return tp, res, time_plan(seed, tp, res, settings)
 
