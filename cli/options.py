@@ -108,6 +108,8 @@ def timing_options(f):
     from pmcam.log import LogSettings as L
     from pmcam.resolve import ResolutionSettings as R
     from pmcam.timing import TimingSettings as T
+    from pmcam.timing.blend import REVERSAL_DEG
+    reversal = round(REVERSAL_DEG)
     f = click.option("--feed", type=click.FloatRange(min=0, min_open=True), default=default(T, "feed"),
                      help="Feed, length units per minute (default: the file's feed column, else the machine's).")(f)
     f = click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=default(T, "tolerance"),
@@ -115,10 +117,10 @@ def timing_options(f):
     f = click.option("--angle-tolerance", type=click.FloatRange(min=0, min_open=True, max=90),
                      default=default(T, "angle_tolerance"), show_default=True,
                      help="Largest tool-axis deviation from the programmed path, deg.")(f)
-    f = click.option("--blend-max-deg", type=click.FloatRange(min=0, max=175), default=default(T, "blend_max_deg"),
+    f = click.option("--blend-max-deg", type=click.FloatRange(min=0, max=reversal), default=default(T, "blend_max_deg"),
                      show_default=True,
                      help="Sharpest corner blended within the tolerances instead of stopping there (turn of "
-                          "the actuator path, deg; a reversal, beyond 175, always stops). Below 45 a blend is "
+                          f"the actuator path, deg; a reversal, beyond {reversal}, always stops). Below 45 a blend is "
                           "faster than a stop; beyond, within a few percent either way.")(f)
     f = click.option("--rate", type=click.FloatRange(min=10, max=100000), default=default(T, "rate"),
                      show_default=True, help="Output samples per second.")(f)
