@@ -95,11 +95,12 @@ def test_corner_rows_are_the_rows_where_the_chords_turn():
     assert CORNER_DEG > 5.0
 
 
-def _output_deviation(machine, tp, res, timing, settings=TimingSettings()):
+def _output_deviation(machine, tp, res, timing):
     """TCP and tool-axis deviations (from the programmed polyline) of every cutting
     output sample, by forward kinematics, at the programmed point where they are jointly
-    smallest against the tolerances (unit weights chose the point nearest in axis where
-    the axis turns at a corner, and reported the TCP far from it)."""
+    smallest against the default tolerances, every plan's here (unit weights chose the
+    point nearest in axis where the axis turns at a corner, and reported the TCP far
+    from it)."""
     s = timing.samples
     cut = np.flatnonzero(np.isfinite(s.row))
     row = np.asarray(s.row)[cut]
@@ -107,7 +108,7 @@ def _output_deviation(machine, tp, res, timing, settings=TimingSettings()):
     assert fk.converged.all()
     tool = machine.platform_to_tool_poses(poses_to_transforms(fk.poses))
     return polyline_deviation(tp.positions, np.asarray(tp.axes), 0, len(tp), row, tool[:, :3, 3], tool[:, :3, 2],
-                              (settings.tolerance, settings.angle_tolerance)), cut
+                              (TimingSettings().tolerance, TimingSettings().angle_tolerance)), cut
 
 
 def _speed_at_rows(timing, rows):
