@@ -68,7 +68,7 @@ class Bounds:
             if given is not None:
                 low[i], high[i] = given
         tilt = b.tilt_max_deg if tilt_max is None else float(tilt_max)
-        low[4:], high[4:] = -tilt, tilt
+        low[4:], high[4:] = 0.0 - tilt, tilt       # (0.0 - 0.0 is 0.0, where -0.0 would print as -0)
         return cls(low, high, tilt)
 
 

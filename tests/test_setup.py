@@ -311,6 +311,7 @@ def test_one_setup_that_holds_every_row_writes_the_rows_its_check_planned(tmp_pa
                                       "--sample", "21", "--jobs", "1"])
     assert result.exit_code == 0, result.output
     assert f"pmcam plan {out.with_suffix('.csv')} -m {out}\n" in result.output
+    assert "tilt (0.0, 0.0) deg" in result.output and "tilt (0, 0) deg" in out.read_text()   # not -0
     written = read_toolpath(out.with_suffix(".csv"), read_machine(out))
     assert len(written) == 21 + 2 and int(np.sum(written.rapid)) == 1    # a rapid to the approach, a back-off
     plan = CliRunner().invoke(cli, ["plan", str(out.with_suffix(".csv")), "-m", str(out), "-o", str(tmp_path / "s.mcap")])
