@@ -31,6 +31,23 @@ def _count(ctx, param, value):
     return n
 
 
+def _within_the_machines(machine, centre_x, centre_y, centre_z, yaw, tilt_max) -> None:
+    """The bounds given narrow the machine file's [setup] bounds: one outside them is refused
+    (a machine file that inherits from the machine may widen them)."""
+    b = machine.setup
+    given = [("--x", centre_x, (b.centre_min[0], b.centre_max[0])), ("--y", centre_y, (b.centre_min[1], b.centre_max[1])),
+             ("--z", centre_z, (b.centre_min[2], b.centre_max[2])), ("--yaw", yaw, tuple(b.yaw_deg)),
+             ("--tilt-max", None if tilt_max is None else (0.0, tilt_max), (0.0, b.tilt_max_deg))]
+    for name, value, (low, high) in given:
+        if value is not None and not low <= value[0] <= value[1] <= high:
+            tilt = name == "--tilt-max"
+            shown, allowed = (f"{value[1]:g}", f"at most {high:g}") if tilt else \
+                (f"{value[0]:g},{value[1]:g}", f"{low:g},{high:g}")
+            raise click.BadParameter(f"{shown} is outside {machine.name}'s [setup] bounds ({allowed}): the option "
+                                     f"only narrows them (a machine file that inherits from {machine.name} may "
+                                     "widen them)", param_hint=f"'{name}'")
+
+
 @click.command("setup")
 @toolpath_argument
 @machine_option
@@ -80,6 +97,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     from .progress import progress_bar
     m = load_machine(machine)
     path = read_toolpath(toolpath, m, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
+    _within_the_machines(m, centre_x, centre_y, centre_z, yaw, tilt_max)
     bounds = Bounds.of(m, centre_x, centre_y, centre_z, yaw, tilt_max)
     stem = Path(output) if output else Path(Path(toolpath).stem + "-setup.toml")
     if _writes_over(toolpath, stem):

@@ -285,6 +285,19 @@ def test_comma_separated_numbers_are_parsed_alike_by_every_command(command, args
     assert result.exit_code == 2 and message in " ".join(result.output.split())
 
 
+@pytest.mark.parametrize("args, shown", [
+    (["--x", "0.5,0.9"], "'--x': 0.5,0.9 is outside seed's [setup] bounds (-0.8,0.8)"),
+    (["--z", "1,2"], "'--z': 1,2 is outside seed's [setup] bounds (1.2,2.4)"),
+    (["--yaw", "-200,0"], "'--yaw': -200,0 is outside seed's [setup] bounds (-180,180)"),
+    (["--tilt-max", "40"], "'--tilt-max': 40 is outside seed's [setup] bounds (at most 30)"),
+])
+def test_setup_bounds_on_the_command_line_only_narrow_the_machine_files(args, shown):
+    result = run("setup", SAMPLES / "helix_5axis.csv", *args)
+    assert result.exit_code == 2
+    assert f"Invalid value for {shown}: the option only narrows them (a machine file that inherits from seed may " \
+           "widen them)" in " ".join(result.output.split())
+
+
 @pytest.mark.parametrize("path", [False, True])
 def test_check_progress_rises_to_the_end_through_the_search_of_the_rows(path):
     """run_check hears the reading, the resolution (with --path) and the search of the
