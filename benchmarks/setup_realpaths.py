@@ -77,7 +77,7 @@ def plan_setups(machine_ref, machine, toolpath, plan) -> str:
         for k, s in enumerate(plan.setups, start=1):
             machine_file, rows = Path(tmp) / f"setup-{k}.toml", Path(tmp) / f"setup-{k}.csv"
             write_setup_file(machine_file, machine_ref, f"setup-{k}", s.placement)
-            write_csv(rows, toolpath.linked(s.rows, machine.retract)[0])
+            write_csv(rows, s.linked(toolpath, machine.retract))
             outcome = run_plan(rows, PlanOptions(InputOptions(machine=str(machine_file)), log=str(Path(tmp) / "log.mcap")))
             if outcome.status != "planned":
                 refused.append(f"setup {k}: {outcome.reason}")

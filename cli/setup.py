@@ -118,12 +118,13 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         # the rows as the setup's check resolved them (one setup that holds every row too:
         # the original file's own links between runs were not checked)
         rows_file = target.with_suffix(".csv")
-        write_csv(rows_file, path.linked(s.rows, m.retract)[0])
-        q = s.placement.q
-        entries.append({"machine_file": str(target), "toolpath": str(rows_file), "rows": len(s.rows),
+        linked = s.linked(path, m.retract)
+        write_csv(rows_file, linked)
+        q, runs = s.placement.q, int(linked.rapid.sum())     # a rapid enters each run
+        entries.append({"machine_file": str(target), "toolpath": str(rows_file), "rows": len(s.rows), "runs": runs,
                         "centre": q[:3].tolist(), "yaw_deg": float(q[3]), "tilt_deg": q[4:].tolist(),
                         "min_dexterity": s.placement.min_dexterity, "mean_dexterity": s.placement.mean_dexterity})
-        click.echo(f"setup {k}: {len(s.rows)} of {cut} cut rows; toolpath centre at ({q[0]:.4g}, {q[1]:.4g}, "
+        click.echo(f"setup {k}: {len(s.rows)} of {cut} cut rows in {runs} run(s); toolpath centre at ({q[0]:.4g}, {q[1]:.4g}, "
                    f"{q[2]:.4g}) {m.length_unit}, yaw {q[3]:.1f} deg, tilt ({q[4]:.1f}, {q[5]:.1f}) deg; least "
                    f"dexterity {s.placement.min_dexterity:.3f}, mean {s.placement.mean_dexterity:.3f}")
         click.echo(f"  pmcam plan {rows_file} -m {target}")     # (the rows file is in the machine unit)

@@ -25,9 +25,16 @@ from .toolpath import Toolpath
 
 @dataclass
 class Setup:
-    """One setup: its placement and the rows (of the whole toolpath) it cuts."""
+    """One setup: its placement, the rows (of the whole toolpath) it cuts and those of them
+    where a run splits though the row before is cut too (:meth:`Toolpath.linked`)."""
     placement: Placement
     rows: np.ndarray
+    breaks: np.ndarray = field(default_factory=lambda: np.array([], dtype=int))
+
+    def linked(self, toolpath: Toolpath, retract: float) -> Toolpath:
+        """The setup's toolpath: its rows of ``toolpath`` in runs, entered and left backed
+        off ``retract`` along the tool axis."""
+        return toolpath.linked(self.rows, retract, self.breaks)[0]
 
 
 @dataclass
@@ -65,15 +72,15 @@ def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, 
         covered = rows[placement.feasible]
         if len(covered) < min_rows:
             break
-        covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
-                                          covered, settings)
+        covered, dropped, breaks = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
+                                                  covered, settings)
         cut_off.update((r.row, r) for r in dropped)
         if len(covered) < min_rows:
             aside, empty = np.union1d(aside, rows[placement.feasible]), empty + 1
             if empty == EMPTY_SEARCHES:
                 break
             continue
-        setups.append(Setup(placement, covered))
+        setups.append(Setup(placement, covered, breaks))
         open_rows, empty = np.setdiff1d(open_rows, covered), 0
     still_open = set(open_rows.tolist())
     return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,
