@@ -62,6 +62,17 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
 
 
+def test_a_placement_whose_run_splits_at_a_change_of_branch_is_not_one_continuous_choice(seed, monkeypatch):
+    """Every row kept, but a run split before a stuck change of branch: the tool leaves the
+    part there, so the ranking's second key counts the placement as not continuous."""
+    import pmcam.plannable
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
+    monkeypatch.setattr(pmcam.plannable, "plannable_rows",
+                        lambda machine, toolpath, rows, settings: (rows, [], np.array([5])))
+    found = find_placement(seed, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
+    assert found.feasible.all() and found.continuous is False
+
+
 def test_placements_rank_by_rows_then_one_continuous_choice_then_dexterity():
     from pmcam.setup import Placement
     every, most = np.ones(10, dtype=bool), np.r_[np.ones(9, dtype=bool), False]
