@@ -24,8 +24,6 @@ from .toolpath import Toolpath, as_written
 #: straight LinuxCNC impeller's third setup needs 7 (passages closed, then changes of
 #: branch the tool cannot back off from, each drop splitting a run anew); with 4 it kept
 #: none of its 914 rows and the setups stopped there, at 67 % of the rows (97.5 % now).
-#: The rounds that split runs before stuck switches, keeping their rows, have as many of
-#: their own (past them such rows are dropped as before).
 PLAN_ROUNDS = 8
 
 
@@ -35,32 +33,25 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     each entered and left backed off the machine's retract along the tool axis) resolved as
     ``pmcam plan`` resolves it (from the file ``pmcam setup`` writes:
     :func:`pmcam.toolpath.as_written`), round by round (up to PLAN_ROUNDS drops, each resolved
-    again: rows still failing after the last go back whole, and as many splits), each round dropping from
+    again: rows still failing after the last go back whole), each round dropping from
     ``rows`` what the last could not follow: the rows of each passage shown closed (the cut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
     where the choice goes through, the rows where it changes branch and the plan's
-    reconfiguration is refused (:func:`_stuck_switches`; where such a row lies inside a run,
-    the run splits before it instead, and the row begins the next run, entered by a
-    positioning move), else the shorter run at each positioning move that ``pmcam plan``
-    refuses (:func:`_refused_moves`); before each round, the run ends the tool cannot back
-    off from at all (:func:`_backing_off`). Returns the rows kept, the RowReports of the
-    rows dropped and the rows kept where a run splits (the ``breaks`` of
-    :meth:`Toolpath.linked`), all rows of ``toolpath``."""
+    reconfiguration is refused (:func:`_stuck_switches`), else the shorter run at each
+    positioning move that ``pmcam plan`` refuses (:func:`_refused_moves`); before each
+    round, the run ends the tool cannot back off from at all (:func:`_backing_off`).
+    Returns the rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from .resolve import resolve
     rows = np.asarray(rows, dtype=int)
-    dropped, breaks, drops, splits = {}, np.array([], dtype=int), 0, 0
-    while True:
-        rows, sub, origin, backed = _backing_off(machine, toolpath, rows, breaks, settings, dropped)
+    dropped = {}
+    for _ in range(PLAN_ROUNDS + 1):
+        rows, sub, origin = _backing_off(machine, toolpath, rows, settings, dropped)
         if not len(rows):
             break
         resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
             bad, reports = _stuck_switches(machine, resolution, settings)
-            split = _within_runs(bad, backed)
-            if split.any() and splits < PLAN_ROUNDS:    # the runs split before them: resolved again
-                breaks, splits = np.union1d(breaks, origin[bad[split]]), splits + 1
-                continue
             if not len(bad):
                 bad, reports = _refused_moves(machine, resolution, origin, settings)
         else:
@@ -74,23 +65,13 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
             dropped[row] = (dataclasses.replace(reports[i], row=row) if i in reports else
                             RowReport(row, True, 0.0, 0.0, 0.0, 0.0, []))
         rows = np.setdiff1d(rows, origin[bad])
-        if drops == PLAN_ROUNDS:
-            # the last round's drops were not resolved again: what is left is not shown plannable
-            for row in rows.tolist():
-                dropped[row] = RowReport(row, True, 0.0, 0.0, 0.0, 0.0, [
-                    {"constraint": f"no continuous choice shown in {PLAN_ROUNDS} rounds", "value": None, "limit": None}])
-            rows = rows[:0]
-            break
-        drops += 1
-    return rows, [dropped[r] for r in sorted(dropped)], np.intersect1d(breaks, rows)
-
-
-def _within_runs(at, backed) -> np.ndarray:
-    """(len(at),) True where row ``at`` of a linked path (:meth:`Toolpath.linked`, ``backed``
-    its rows backed off) is a cut row after another of its run: the run can split before it
-    (runs meet only at backed-off rows)."""
-    at = np.asarray(at, dtype=int)
-    return (at > 0) & ~backed[at] & ~backed[np.maximum(at - 1, 0)]
+    else:
+        # the last round's drops were not resolved again: what is left is not shown plannable
+        for row in rows.tolist():
+            dropped[row] = RowReport(row, True, 0.0, 0.0, 0.0, 0.0, [
+                {"constraint": f"no continuous choice shown in {PLAN_ROUNDS} rounds", "value": None, "limit": None}])
+        rows = rows[:0]
+    return rows, [dropped[r] for r in sorted(dropped)]
 
 
 def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
@@ -158,24 +139,24 @@ def _refused_moves(machine: Machine, resolution, origin, settings: ResolutionSet
     return np.unique(np.array(bad, dtype=int)), reports
 
 
-def _backing_off(machine: Machine, toolpath: Toolpath, rows, breaks, settings: ResolutionSettings, dropped: dict):
-    """``rows`` less the ends of runs (``breaks`` start runs too) the tool cannot back off
-    from (the backed-off pose infeasible on its own), run by run inwards until every
-    back-off is feasible; each row dropped goes to ``dropped`` (row -> the RowReport of its
-    back-off, constraints named "back-off: ..."). Returns those rows, their linked toolpath
-    as written (:func:`pmcam.toolpath.as_written`), its rows' origin and which are backed
-    off (:meth:`Toolpath.linked`; the last three None where no row is left)."""
+def _backing_off(machine: Machine, toolpath: Toolpath, rows, settings: ResolutionSettings, dropped: dict):
+    """``rows`` less the ends of runs the tool cannot back off from (the backed-off pose
+    infeasible on its own), run by run inwards until every back-off is feasible; each row
+    dropped goes to ``dropped`` (row -> the RowReport of its back-off, constraints named
+    "back-off: ..."). Returns those rows, their linked toolpath as written
+    (:func:`pmcam.toolpath.as_written`) and its rows' origin (:meth:`Toolpath.linked`; both
+    None where no row is left)."""
     while len(rows):
-        sub, origin, backed = toolpath.linked(rows, machine.retract, breaks)
+        sub, origin, backed = toolpath.linked(rows, machine.retract)
         sub = as_written(sub, machine)
         at = np.flatnonzero(backed)
         reports = check_rows(StateSpace(machine, PathPoses(machine, sub), settings), settings, at)
         failed = [r for r in reports if not r.feasible]
         if not failed:
-            return rows, sub, origin, backed
+            return rows, sub, origin
         for r in failed:                # (the row is feasible: its back-off is not)
             dropped[int(origin[r.row])] = dataclasses.replace(
                 r, row=int(origin[r.row]), feasible=True,
                 violations=[{**v, "constraint": f"back-off: {v['constraint']}"} for v in r.violations])
         rows = np.setdiff1d(rows, [origin[r.row] for r in failed])
-    return rows, None, None, None
+    return rows, None, None

@@ -330,9 +330,9 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         whole = [p for p in ranked if p.feasible.all()]
         if len(whole) > 1:          # the next key: one continuous choice through the whole path
             from .plannable import plannable_rows
-            for p in whole:         # (a run split at a stuck change of branch is not one choice)
-                kept, _, breaks = plannable_rows(machine.with_workpiece(p.workpiece_in_base), toolpath, rows, settings)
-                p.continuous = len(kept) == len(rows) and not len(breaks)
+            for p in whole:
+                placed = machine.with_workpiece(p.workpiece_in_base)
+                p.continuous = len(plannable_rows(placed, toolpath, rows, settings)[0]) == len(rows)
         winner = max(ranked, key=lambda p: p.rank())
         tops, continuous = [winner.q], winner.continuous
     else:

@@ -25,16 +25,14 @@ from .toolpath import Toolpath
 
 @dataclass
 class Setup:
-    """One setup: its placement, the rows (of the whole toolpath) it cuts and those of them
-    where a run splits though the row before is cut too (:meth:`Toolpath.linked`)."""
+    """One setup: its placement and the rows (of the whole toolpath) it cuts."""
     placement: Placement
     rows: np.ndarray
-    breaks: np.ndarray = field(default_factory=lambda: np.array([], dtype=int))
 
     def linked(self, toolpath: Toolpath, retract: float) -> Toolpath:
-        """The setup's toolpath: its rows of ``toolpath`` in runs, entered and left backed
-        off ``retract`` along the tool axis."""
-        return toolpath.linked(self.rows, retract, self.breaks)[0]
+        """The setup's toolpath: its rows of ``toolpath`` in runs of consecutive rows,
+        entered and left backed off ``retract`` along the tool axis."""
+        return toolpath.linked(self.rows, retract)[0]
 
 
 @dataclass
@@ -72,15 +70,15 @@ def find_setups(machine: Machine, toolpath: Toolpath, count: int | None = None, 
         covered = rows[placement.feasible]
         if len(covered) < min_rows:
             break
-        covered, dropped, breaks = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
-                                                  covered, settings)
+        covered, dropped = plannable_rows(machine.with_workpiece(placement.workpiece_in_base), toolpath,
+                                          covered, settings)
         cut_off.update((r.row, r) for r in dropped)
         if len(covered) < min_rows:
             aside, empty = np.union1d(aside, rows[placement.feasible]), empty + 1
             if empty == EMPTY_SEARCHES:
                 break
             continue
-        setups.append(Setup(placement, covered, breaks))
+        setups.append(Setup(placement, covered))
         open_rows, empty = np.setdiff1d(open_rows, covered), 0
     still_open = set(open_rows.tolist())
     return SetupPlan(setups, open_rows, time.perf_counter() - started, placement,

@@ -62,17 +62,6 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
 
 
-def test_a_placement_whose_run_splits_at_a_change_of_branch_is_not_one_continuous_choice(seed, monkeypatch):
-    """Every row kept, but a run split before a stuck change of branch: the tool leaves the
-    part there, so the ranking's second key counts the placement as not continuous."""
-    import pmcam.plannable
-    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
-    monkeypatch.setattr(pmcam.plannable, "plannable_rows",
-                        lambda machine, toolpath, rows, settings: (rows, [], np.array([5])))
-    found = find_placement(seed, toolpath, bounds=Bounds.of(seed, yaw=(-90.0, 90.0)), **FAST)
-    assert found.feasible.all() and found.continuous is False
-
-
 def test_placements_rank_by_rows_then_one_continuous_choice_then_dexterity():
     from pmcam.setup import Placement
     every, most = np.ones(10, dtype=bool), np.r_[np.ones(9, dtype=bool), False]
@@ -185,7 +174,7 @@ def test_a_setup_stops_before_a_closed_passage_and_moves_to_the_row_after_it(tmp
     whole = resolve(machine, toolpath, compare=False)
     assert not whole.ok and [(c["first_row"], c["last_row"]) for c in whole.closed] == [(8, 9)]
     rows = np.arange(len(toolpath))
-    kept, dropped, breaks = plannable_rows(machine, toolpath, rows)
+    kept, dropped = plannable_rows(machine, toolpath, rows)
     np.testing.assert_array_equal(kept, np.delete(rows, [8, 9]))
     assert [(r.row, r.feasible) for r in dropped] == [(8, True), (9, True)]
     linked, origin, backed = toolpath.linked(kept, machine.retract)
@@ -205,7 +194,7 @@ def test_rows_no_round_resolved_again_are_not_kept(tmp_path, monkeypatch):
     import pmcam.plannable
     machine, toolpath = _jump(tmp_path)
     monkeypatch.setattr(pmcam.plannable, "PLAN_ROUNDS", 0)
-    kept, dropped, _ = pmcam.plannable.plannable_rows(machine, toolpath, np.arange(len(toolpath)))
+    kept, dropped = pmcam.plannable.plannable_rows(machine, toolpath, np.arange(len(toolpath)))
     assert len(kept) == 0 and [r.row for r in dropped] == list(range(14))
     assert {r.row for r in dropped if r.violations} == set(range(14)) - {8, 9}
     assert all(r.violations == [{"constraint": "no continuous choice shown in 0 rounds", "value": None, "limit": None}]
@@ -254,33 +243,6 @@ def test_a_switch_whose_change_of_branch_plan_refuses_is_a_stuck_switch(seed, mo
     assert reports[43].feasible and reports[43].violations[0]["constraint"] == "reconfiguration: no move joins the branches"
 
 
-def test_a_stuck_switch_inside_a_run_splits_the_run_before_it_and_keeps_its_row(seed, monkeypatch):
-    """Where no move joins the swing's branches at its switch (row 44, 1-based; scripted as
-    above), the setup keeps every row: the run ends at row 43, backed off, and the next one
-    starts at row 44, entered by a positioning move in the other branch (the row was dropped
-    and left to another setup before). The setup's toolpath has the two runs and resolves
-    without a reconfiguration."""
-    import pmcam.timing.reconfigure
-    from pmcam.errors import RefusedError
-    from pmcam.plannable import plannable_rows
-    from pmcam.resolve import resolve
-    from pmcam.setups import Setup
-
-    def refused(*args, **kwargs):
-        raise RefusedError("scripted")
-    machine = seed.with_retract(0.05)
-    toolpath = read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed)
-    monkeypatch.setattr(pmcam.timing.reconfigure, "positioning", refused)
-    kept, dropped, breaks = plannable_rows(machine, toolpath, np.arange(len(toolpath)))
-    np.testing.assert_array_equal(kept, np.arange(len(toolpath)))
-    assert dropped == [] and breaks.tolist() == [43]
-    linked = Setup(None, kept, breaks).linked(toolpath, machine.retract)
-    # run 1: its entry, rows 0-42, its exit; run 2: its entry at 45, rows 43-59, its exit
-    assert np.flatnonzero(linked.rapid).tolist() == [0, 45] and len(linked) == len(toolpath) + 4
-    resolution = resolve(machine, linked, compare=False)
-    assert resolution.ok and resolution.reconfigurations == []
-
-
 def line(path, length=3.0, n=121):
     """A five-axis line along x at z 2, the tool tilted 30 deg: longer than the workspace."""
     x = np.linspace(-length / 2, length / 2, n)
@@ -301,15 +263,13 @@ def test_a_run_ends_only_where_the_tool_can_back_off(seed, tmp_path):
     from pmcam.plannable import _backing_off
     toolpath = read_toolpath(line(tmp_path / "line.csv"), seed)
     dropped = {}
-    kept, sub, origin, backed = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), [],
-                                             ResolutionSettings(), dropped)
+    kept, sub, origin = _backing_off(seed.with_retract(0.2), toolpath, np.arange(34, 102), ResolutionSettings(), dropped)
     np.testing.assert_array_equal(kept, np.arange(34, 99))
     assert {row: (r.feasible, r.violations[0]["constraint"]) for row, r in dropped.items()} == \
         {row: (True, "back-off: real_L4") for row in (99, 100, 101)}
     # the kept rows' run, entered and left backed off: what the resolution then reads
     assert len(sub.positions) == len(origin) == 65 + 2 and origin[0] == origin[1] == 34 and origin[-1] == 98
-    assert np.flatnonzero(backed).tolist() == [0, 66]
-    assert len(_backing_off(seed.with_retract(0.05), toolpath, np.arange(34, 102), [], ResolutionSettings(), {})[0]) == 68
+    assert len(_backing_off(seed.with_retract(0.05), toolpath, np.arange(34, 102), ResolutionSettings(), {})[0]) == 68
 
 def test_several_setups_cover_a_toolpath_longer_than_the_workspace_each_in_a_file_check_takes(tmp_path):
     path = line(tmp_path / "line.csv")
@@ -400,8 +360,7 @@ def test_setups_search_on_past_a_placement_whose_rows_no_run_reaches(seed, tmp_p
 
     def plannable(machine, toolpath, rows, settings):
         kept = keeps[tuple(rows.tolist())]
-        return (np.array(kept, dtype=int), [RowReport(r, True, 0.0, 0.0, 0.0, 0.0, []) for r in rows if r not in kept],
-                np.array([], dtype=int))
+        return np.array(kept, dtype=int), [RowReport(r, True, 0.0, 0.0, 0.0, 0.0, []) for r in rows if r not in kept]
 
     monkeypatch.setattr(pmcam.setups, "find_placement", search)
     monkeypatch.setattr(pmcam.setups, "plannable_rows", plannable)
@@ -432,7 +391,7 @@ def test_a_positioning_move_plan_refuses_drops_the_shorter_run_beside_it(seed, t
         return real(*args, **kwargs)
     monkeypatch.setattr(moves, "positioning", positioning)
     rows = np.concatenate([np.arange(40, 45), np.arange(55, 58), np.arange(65, 75)])
-    kept, dropped, breaks = pmcam.plannable.plannable_rows(seed.with_retract(0.05), toolpath, rows)
+    kept, dropped = pmcam.plannable.plannable_rows(seed.with_retract(0.05), toolpath, rows)
     np.testing.assert_array_equal(kept, np.concatenate([np.arange(40, 45), np.arange(65, 75)]))
     assert [r.row for r in dropped] == list(range(55, 58)) and all(r.feasible for r in dropped)
     assert {r.violations[0]["constraint"] for r in dropped} == {

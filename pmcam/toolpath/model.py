@@ -63,15 +63,15 @@ class Toolpath:
         euler = np.asarray(self.euler)
         return zyz_to_matrix(euler[:, 0], euler[:, 1], euler[:, 2])[:, :, 2]
 
-    def linked(self, rows, retract: float, breaks=()) -> tuple["Toolpath", np.ndarray, np.ndarray]:
-        """The toolpath of the given rows (0-based, in order) cut in runs of consecutive rows
-        (a row of ``breaks`` starts a run of its own too), each run entered by a rapid
-        (positioning) move to its first row backed off ``retract`` along the tool axis and a
-        straight approach, and left by a straight back-off from its last row: the runs meet
-        only away from the part. Returns it, the row of this toolpath each of its rows is or
-        backs off from, and which of them are backed off (each (m,))."""
+    def linked(self, rows, retract: float) -> tuple["Toolpath", np.ndarray, np.ndarray]:
+        """The toolpath of the given rows (0-based, in order) cut in runs of consecutive rows,
+        each run entered by a rapid (positioning) move to its first row backed off
+        ``retract`` along the tool axis and a straight approach, and left by a straight
+        back-off from its last row: the runs meet only away from the part. Returns it, the
+        row of this toolpath each of its rows is or backs off from, and which of them are
+        backed off (each (m,))."""
         rows = np.asarray(rows, dtype=int)
-        starts = np.flatnonzero((np.diff(rows, prepend=-2) != 1) | np.isin(rows, breaks))   # each run's first row
+        starts = np.flatnonzero(np.diff(rows, prepend=-2) != 1)         # each run's first row
         ends = np.append(starts[1:], len(rows)) if len(starts) else starts
         # each run with its first and last row once more, backed off: run k's rows move up
         # by 2k + 1, its entry and exit sit just before and after it
