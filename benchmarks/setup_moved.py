@@ -72,15 +72,15 @@ def setup_and_plan(src: Path, what: str, machine: str, plan: bool, *options) -> 
     result = json.loads(report.read_text())
     planned, ok = "", result["share"] == 1.0
     if plan:
-        codes = []
+        outcomes = []           # (exit status, seconds) of each setup's plan
         for s in result["setups"]:
             started = time.perf_counter()
-            codes.append(subprocess.run(["pmcam", "plan", s["toolpath"], "-m", s["machine_file"],
-                                         "-o", str(Path(s["toolpath"]).with_suffix(".mcap"))],
-                                        capture_output=True, text=True).returncode)
-            planned += f"{'; plans:' if len(codes) == 1 else ','} {'ok' if codes[-1] == 0 else 'refused'} " \
-                       f"{time.perf_counter() - started:.0f} s"
-        ok &= not any(codes)
+            code = subprocess.run(["pmcam", "plan", s["toolpath"], "-m", s["machine_file"],
+                                   "-o", str(Path(s["toolpath"]).with_suffix(".mcap"))],
+                                  capture_output=True, text=True).returncode
+            outcomes.append((code, time.perf_counter() - started))
+        planned = "; plans: " + ", ".join(f"{'ok' if code == 0 else 'refused'} {t:.0f} s" for code, t in outcomes)
+        ok &= all(code == 0 for code, _ in outcomes)
     held = ", ".join(f"{s['rows']} rows in {s['runs']} runs" for s in result["setups"])
     print(f"{src.name:<24} {what}: {result['share']:.1%} of {result['cut_rows']} cut rows in "
           f"{len(result['setups'])} setup(s) ({held}), {seconds:.0f} s{planned}", flush=True)
