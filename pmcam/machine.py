@@ -13,7 +13,6 @@ tool axis, fixed in the platform frame) and ``workpiece`` (fixed in the base fra
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 import os
@@ -133,8 +132,7 @@ class Machine:
         origin = np.asarray(origin, dtype=float).reshape(3)
         workpiece = self.workpiece_in_base.copy()
         workpiece[:3, 3] = origin
-        settings = copy.deepcopy(self.settings)
-        settings["workpiece"]["origin"] = [float(v) for v in origin]
+        settings = self._settings_with("workpiece", origin=[float(v) for v in origin])
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
     def with_workpiece(self, workpiece_in_base: np.ndarray) -> "Machine":
@@ -143,16 +141,19 @@ class Machine:
         numbers (equal to ``workpiece_in_base`` to round-off), so that a file written with
         them exactly (:mod:`pmcam.setup_files`) loads the very same machine."""
         pose = transforms_to_poses(np.array(workpiece_in_base, dtype=float)[None])[0]
-        settings = copy.deepcopy(self.settings)
-        settings["workpiece"]["origin"] = [float(v) for v in pose[:3]]
-        settings["workpiece"]["zyz_deg"] = [float(v) for v in np.degrees(pose[3:])]
+        settings = self._settings_with("workpiece", origin=[float(v) for v in pose[:3]],
+                                       zyz_deg=[float(v) for v in np.degrees(pose[3:])])
         workpiece = _frame(settings, "workpiece", "origin", self.name)
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
 
+    def _settings_with(self, table: str, **values) -> dict:
+        """The settings with ``values`` set in ``table``: a new dict and table, the other
+        tables shared (no one changes them in place; a deep copy cost a search 3 %)."""
+        return {**self.settings, table: {**self.settings[table], **values}}
+
     def with_retract(self, retract: float) -> "Machine":
         """A copy whose tool backs off ``retract`` (length unit) to reconfigure."""
-        settings = copy.deepcopy(self.settings)
-        settings["tool"]["retract"] = float(retract)
+        settings = self._settings_with("tool", retract=float(retract))
         return dataclasses.replace(self, retract=float(retract), settings=settings)
 
     # --- frames -----------------------------------------------------------------

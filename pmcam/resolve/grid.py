@@ -108,8 +108,7 @@ class StateSpace:
         """Platform poses (K, len(taus), 6) at every torsion of ``taus`` (the file's where
         pinned) and which of them keep the tilt and torsion limits (K, len(taus))."""
         k = len(positions)
-        poses = np.stack([self.path.platform_poses(positions, rotations, np.full(k, t))
-                          for t in taus], axis=1)
+        poses = self.path.platform_poses(positions, rotations, np.broadcast_to(taus, (k, len(taus))))
         if pinned is not None:
             fixed = ~np.isnan(pinned)
             if fixed.any():

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import store
-from ..frames import axis_to_tilt_azimuth, transforms_to_poses, zyz_to_matrix
+from ..frames import axis_to_tilt_azimuth, matrix_to_zyz, zyz_to_matrix
 from ..machine import Machine
 from ..toolpath import Toolpath
 
@@ -109,18 +109,31 @@ class PathPoses:
 
     def platform_poses(self, positions, rotations, tau) -> np.ndarray:
         """Platform poses (k, 6) for tool positions (k, 3), zero-torsion tool rotations
-        (k, 3, 3) and tool torsion tau ((k,) rad; five-axis only, else ignored)."""
-        tool = np.zeros((len(positions), 4, 4))
+        (k, 3, 3) and tool torsion tau ((k,) rad; five-axis only, else ignored); with
+        tau (k, p), the poses (k, p, 6) at each knot's p torsions, in one batch.
+
+        The platform's rotation ``W R Rz(tau) P^T`` (W the workpiece's, R the tool's, P the
+        tool's in the platform; t_i the columns of W R, b_i the rows of P^T) is
+        ``cos(tau) (t0 b0 + t1 b1) + sin(tau) (t1 b0 - t0 b1) + t2 b2`` (outer products),
+        and its origin the TCP less that rotation times P's offset: no product of 4 x 4
+        transforms per torsion."""
+        tau = np.asarray(tau, dtype=float)
+        extra = (slice(None),) + (None,) * (tau.ndim - 1) + (Ellipsis,)
+        workpiece, tool = self.machine.workpiece_in_base, self.machine.tool_in_platform
+        turned = workpiece[:3, :3] @ rotations                          # (k, 3, 3)
+        back = tool[:3, :3].T
         if self.five_axis:
-            c, s = np.cos(tau), np.sin(tau)
-            rz = np.zeros((len(positions), 3, 3))
-            rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
-            tool[:, :3, :3] = rotations @ rz
+            c, s = np.cos(tau)[..., None, None], np.sin(tau)[..., None, None]
+            t0, t1, t2 = (turned[:, :, i, None] for i in range(3))     # columns of W R, (k, 3, 1)
+            b0, b1, b2 = back                                              # rows of P^T
+            rot = (c * (t0 * b0 + t1 * b1)[extra] + s * (t1 * b0 - t0 * b1)[extra]
+                   + (t2 * b2)[extra])
         else:
-            tool[:, :3, :3] = rotations
-        tool[:, :3, 3] = positions
-        tool[:, 3, 3] = 1.0
-        return transforms_to_poses(self.machine.tool_poses_to_platform(tool))
+            rot = np.broadcast_to((turned @ back)[extra], tau.shape + (3, 3))
+        tcp = positions @ workpiece[:3, :3].T + workpiece[:3, 3]
+        origin = tcp[extra] - rot @ tool[:3, 3]
+        phi, theta, psi = matrix_to_zyz(rot)
+        return np.concatenate([origin, np.stack([phi, theta, psi], axis=-1)], axis=-1)
 
     def sample_poses(self, a: int, b: int, tau) -> np.ndarray:
         """Platform poses (b - a, 6) of samples a..b-1 at torsions tau ((b - a,) rad)."""

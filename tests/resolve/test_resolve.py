@@ -371,3 +371,33 @@ def test_a_check_that_takes_an_earlier_one_where_states_repeat_equals_a_fresh_on
     for name in MEASURES:
         np.testing.assert_array_equal(values.measures[name], fresh.measures[name])
     assert earlier[0].size > 0 and not np.array_equal(earlier[1].measures["dex"], fresh.measures["dex"])
+
+
+@pytest.mark.parametrize("name", ["helix_5axis.csv", "circle_6axis.csv"])
+@pytest.mark.parametrize("tool_tilt", [0.0, 35.0])
+def test_platform_poses_at_many_torsions_are_the_frame_chain_at_each(name, tool_tilt):
+    """The batched poses (k, p, 6) against the definition, T_workpiece T_tool Rz(tau)
+    T_tool_in_platform^-1, one torsion at a time, on a turned part and a tilted tool."""
+    from pmcam.frames import poses_to_transforms, transforms_to_poses
+    from pmcam.rest import load_machine
+    from pmcam.resolve import PathPoses
+    from pmcam.setup import placement_transform
+    machine = load_machine("seed").with_workpiece(placement_transform([0.1, -0.05, 0.2, 33.0, 10.0, -5.0],
+                                                                      np.zeros(3), 30.0))
+    mount = np.eye(4)
+    mount[:3, :3] = poses_to_transforms(np.array([0, 0, 0, 0.0, np.radians(tool_tilt), 0.0]))[:3, :3]
+    mount[:3, 3] = machine.tool_in_platform[:3, 3]
+    machine = replace(machine, tool_in_platform=mount)
+    path = PathPoses(machine, read_toolpath(SAMPLES / name, machine))
+    k = 40
+    taus = np.radians(np.arange(-180.0, 180.0, 15.0))
+    got = path.platform_poses(path.positions[:k], path.rotations[:k], np.broadcast_to(taus, (k, len(taus))))
+    assert got.shape == (k, len(taus), 6)
+    for j, tau in enumerate(taus):
+        tool = np.zeros((k, 4, 4))
+        turn = poses_to_transforms(np.array([0, 0, 0, tau if path.five_axis else 0.0, 0.0, 0.0]))[:3, :3]
+        tool[:, :3, :3], tool[:, :3, 3], tool[:, 3, 3] = path.rotations[:k] @ turn, path.positions[:k], 1.0
+        want = transforms_to_poses(machine.tool_poses_to_platform(tool))
+        assert np.abs(poses_to_transforms(got[:, j]) - poses_to_transforms(want)).max() < 1e-14
+        assert np.array_equal(path.platform_poses(path.positions[:k], path.rotations[:k], np.full(k, tau)),
+                              got[:, j])
