@@ -42,7 +42,7 @@ import numpy as np
 from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace
-from .resolve.diagnostics import check_rows, feasible_rows
+from .resolve.diagnostics import check_rows, feasible_rows, search_rows
 from .row_bounds import OrientationBound, free_rows
 from .toolpath import Toolpath
 
@@ -222,12 +222,13 @@ class Placement:
 
 
 def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, settings: ResolutionSettings,
-           detail: bool = True, modes: str = "rest") -> Placement:
+           detail: bool = True, modes: str = "rest", pool=None) -> Placement:
     """The per-row check of ``rows`` at placement q: with ``detail`` exactly as ``pmcam
     check`` (the rows the sparser grids do not prove searched on the full grid, then on the
-    finest where they miss by little, each infeasible row's report kept, with the modes it
-    is feasible in); without, the full grid's verdict alone in ``modes`` (for ranking
-    candidates)."""
+    finest where they miss by little, that search shared among ``pool``'s workers (a
+    :class:`pmcam.parallel.Mapper`) where given, each infeasible row's report kept, with
+    the modes it is feasible in); without, the full grid's verdict alone in ``modes`` (for
+    ranking candidates)."""
     transform = placement_transform(q, centre, tilt_max)
     placed = machine.with_workpiece(transform)
     sub = toolpath.take(rows)
@@ -236,7 +237,9 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     order = np.arange(len(sub))
     reports = []
     if detail:
-        reports = check_rows(space, settings, order)
+        shared = pool is not None and pool.workers > 1
+        reports = check_rows(space, settings, order,
+                             again=functools.partial(_finest_shared, pool, placed, sub, settings) if shared else None)
         feasible = np.ones(len(sub), dtype=bool)
         for r in reports:
             feasible[r.row] = r.feasible
@@ -250,6 +253,22 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
                      float(best.min()) if len(best) else 0.0, float(best.mean()) if len(best) else 0.0,
                      [r for r in reports if not r.feasible])
+
+
+#: The fewest rows a worker searches in :func:`verify`'s shared search on the finest grid.
+CHECK_PART = 64
+
+
+def _finest_shared(pool, placed: Machine, sub: Toolpath, settings: ResolutionSettings, rows) -> list:
+    """The reports of rows ``rows`` of ``sub`` on the settings' finest grid (the second
+    search of :func:`check_rows`), the rows shared among the pool's workers."""
+    parts = np.array_split(rows, max(1, min(4 * pool.workers, len(rows) // CHECK_PART)))
+    return [r for part in pool.map(functools.partial(_finest_part, placed, sub, settings), parts) for r in part]
+
+
+def _finest_part(placed: Machine, sub: Toolpath, settings: ResolutionSettings, rows) -> list:
+    path = PathPoses(placed, sub)
+    return search_rows(StateSpace(placed, path, settings.finest(placed.geometry.r)), rows)
 
 
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
@@ -324,21 +343,16 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
             ranked = pool.map(functools.partial(verify, machine, toolpath, rows, centre=centre,
                                                 tilt_max=bounds.tilt_max, settings=settings, detail=False,
                                                 modes=modes), tops)
-    else:
-        tops = [fixed]
-    if free.any():                  # the candidates ranked (``ranked``, checked on the pool)
-        whole = [p for p in ranked if p.feasible.all()]
-        if len(whole) > 1:          # the next key: one continuous choice through the whole path
-            from .plannable import plannable_rows
-            for p in whole:
-                placed = machine.with_workpiece(p.workpiece_in_base)
-                p.continuous = len(plannable_rows(placed, toolpath, rows, settings)[0]) == len(rows)
-        winner = max(ranked, key=lambda p: p.rank())
-        tops, continuous = [winner.q], winner.continuous
-    else:
-        continuous = None
-    return dataclasses.replace(verify(machine, toolpath, rows, tops[0], centre, bounds.tilt_max, settings),
-                               continuous=continuous)
+            whole = [p for p in ranked if p.feasible.all()]
+            if len(whole) > 1:          # the next key: one continuous choice through the whole path
+                from .plannable import plannable_rows
+                for p in whole:
+                    placed = machine.with_workpiece(p.workpiece_in_base)
+                    p.continuous = len(plannable_rows(placed, toolpath, rows, settings)[0]) == len(rows)
+            winner = max(ranked, key=lambda p: p.rank())
+            return dataclasses.replace(verify(machine, toolpath, rows, winner.q, centre, bounds.tilt_max, settings,
+                                              pool=pool), continuous=winner.continuous)
+    return verify(machine, toolpath, rows, fixed, centre, bounds.tilt_max, settings)
 
 
 def _spread(n: int, count: int) -> np.ndarray:

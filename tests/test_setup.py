@@ -96,6 +96,27 @@ def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches
         find_placement(seed, toolpath, rows, fixed, modes="both", **FAST)
 
 
+def test_the_check_shared_among_workers_reports_as_the_check_in_one_process(seed, monkeypatch):
+    """verify's search of the near misses on the finest grid, split among a pool's workers
+    (here in this process, one row a part), gives the same verdicts and the same reports."""
+    import pmcam.setup
+    from pmcam.parallel import Mapper
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
+    rows = cut_rows(toolpath)[::4]
+    centre, q = bounding_centre(toolpath, rows), np.array([0.3, 0.3, 1.9, 0.0, 20.0, 0.0])
+    parts = []
+
+    def pool_map(f, *xs):
+        parts.append(len(xs[0]))
+        return list(map(f, *xs))
+    monkeypatch.setattr(pmcam.setup, "CHECK_PART", 1)
+    alone = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings())
+    shared = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings(), pool=Mapper(pool_map, 3))
+    assert parts == [12]                     # 4 parts a worker: there are more near misses
+    assert np.array_equal(shared.feasible, alone.feasible) and shared.reports == alone.reports
+    assert (shared.min_dexterity, shared.mean_dexterity) == (alone.min_dexterity, alone.mean_dexterity)
+
+
 def test_the_orientation_bound_is_the_grids_prune_at_every_turn_of_the_part():
     """The bound's closed-form tilt and torsion are the grid's: at random turns of the part,
     with the straight tool and with the tilted one, it allows exactly the rows at which the

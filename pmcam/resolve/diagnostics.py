@@ -74,36 +74,42 @@ def feasible_rows(space: StateSpace, settings: ResolutionSettings, rows) -> np.n
 FIRST_SEARCH_SHARE = 0.1
 
 
-def search_rows(space: StateSpace, rows, finer: StateSpace | None = None, progress=None) -> list[RowReport]:
+def search_rows(space: StateSpace, rows, finer: StateSpace | None = None, progress=None,
+                again=None) -> list[RowReport]:
     """Full-grid search at toolpath rows (0-based): is some state feasible, in which
     working modes, and which is best (highest dexterity if feasible in the machine's
     mode; else the best of the other mode, reported as violating ``working_mode`` alone;
     else the nearest to feasible)? Rows infeasible on ``space``'s grid are searched again
     on ``finer``'s, where given and they miss by less than NEAR_MISS (a band thinner than
     a cell; a pose that misses by more is not one a finer grid finds). ``progress(fraction)``
-    hears each block of rows searched."""
+    hears each block of rows searched. ``again`` (rows (k,) -> their reports on ``finer``),
+    where given, makes that second search instead (shared among processes, say: each of
+    those rows has a state within the tilt and torsion limits, so its report does not
+    depend on the rows searched with it)."""
     hear = progress or (lambda fraction: None)
     out = _search(space, np.asarray(rows, dtype=int), lambda f: hear(FIRST_SEARCH_SHARE * f))
     if finer is not None and finer is not space:
-        again = [r.row for r in out if not r.feasible and r.margin > -NEAR_MISS]
-        if again:
-            better = {r.row: r for r in _search(finer, np.asarray(again, dtype=int),
-                                                lambda f: hear(FIRST_SEARCH_SHARE + (1 - FIRST_SEARCH_SHARE) * f))}
+        near = np.asarray([r.row for r in out if not r.feasible and r.margin > -NEAR_MISS], dtype=int)
+        if len(near):
+            found = (again(near) if again is not None else
+                     _search(finer, near, lambda f: hear(FIRST_SEARCH_SHARE + (1 - FIRST_SEARCH_SHARE) * f)))
+            better = {r.row: r for r in found}
             out = [better.get(r.row, r) for r in out]
     hear(1.0)
     return out
 
 
 def check_rows(space: StateSpace, settings: ResolutionSettings, rows, screen: bool = True,
-               progress=None) -> list[RowReport]:
+               progress=None, again=None) -> list[RowReport]:
     """``pmcam check``'s search of toolpath rows (0-based): the reports of the rows that the
     sparser grids do not prove feasible (with ``screen``; else of every row), each searched
-    on ``settings``' grid, then on its finest where it misses by little (:func:`search_rows`)."""
+    on ``settings``' grid, then on its finest where it misses by little (:func:`search_rows`,
+    ``again`` its)."""
     rows = np.asarray(rows, dtype=int)
     if screen:
         rows = rows[~feasible_rows(space, settings, rows)]
     finest = StateSpace(space.machine, space.path, settings.finest(space.machine.geometry.r))
-    return search_rows(space, rows, finest, progress)
+    return search_rows(space, rows, finest, progress, again)
 
 
 def _search(space: StateSpace, rows: np.ndarray, hear) -> list[RowReport]:
