@@ -33,4 +33,13 @@ def mapper(jobs: int | None = None, scheduler: str | None = None):
         return
     from concurrent.futures import ProcessPoolExecutor
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        yield Mapper(lambda f, *xs: list(pool.map(f, *xs)), jobs)
+        yield Mapper(lambda f, *xs: _chunked(pool, jobs, f, *xs), jobs)
+
+
+def _chunked(pool, jobs: int, f, *xs) -> list:
+    """``pool.map`` in chunks of about a quarter of each worker's share: f is pickled once a
+    chunk, not once an item (a placement search's objective carries 320 kB, and one
+    generation maps 128 items)."""
+    xs = [list(x) for x in xs]
+    count = min(map(len, xs)) if xs else 0
+    return list(pool.map(f, *xs, chunksize=max(1, count // (4 * jobs))))
