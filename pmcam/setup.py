@@ -322,7 +322,7 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         box = list(zip(bounds.low[free], bounds.high[free]))
         common = dict(seed=seed, polish=False, tol=0.0, atol=0.0, updating="deferred", callback=stop)
         with mapper(jobs, scheduler) as pool:
-            population, first = _first_population(per_generation, box, seed), start[free]
+            population, first = _first_population(per_generation, box, seed), _inside(start[free], box)
             if bound is not None:
                 turned = _turns(bound, centre, bounds, fixed, free, per_generation, seed)
                 if turned is not None:
@@ -364,6 +364,15 @@ def _spread(n: int, count: int) -> np.ndarray:
 #: and the rows of its sample at most.
 SCREEN_SHARE = 2 / 3
 MIDDLE_ROWS = 256
+
+
+def _inside(x, box) -> np.ndarray:
+    """x (d,) moved a billionth of the box inwards where it lies on a bound: scipy scales
+    x0 to the unit box and refuses it at 1 + 1e-15 (the start clipped onto ``--z 1.85,1.95``
+    did that)."""
+    low, high = np.array(box, dtype=float).T
+    margin = 1e-9 * (high - low)
+    return np.clip(x, low + margin, high - margin)
 
 
 def _first_population(size: int, box, seed: int) -> np.ndarray:

@@ -62,6 +62,22 @@ def test_a_part_moved_and_turned_away_is_put_back_and_its_machine_file_round_tri
     np.testing.assert_array_equal(again.q, found.q)                # the same seed, the same placement
 
 
+def test_a_search_on_two_processes_finds_what_it_finds_in_one(seed):
+    """The same seed gives the same placement and the same reports whether the evaluations
+    and the winner's check run here or on a pool of two processes."""
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
+    rows = cut_rows(toolpath)[::4]
+    # off the axis, untilted, where a fifth of the rows fail (a quick search: no candidate
+    # holds every row, so none is resolved for continuity); the start (0, 0, 2.1) clipped
+    # onto z = 1.95 had scipy refuse it, at 1 + 1e-15 in its unit box
+    bounds = Bounds.of(seed, centre_x=(0.45, 0.5), centre_y=(0.45, 0.5), centre_z=(1.85, 1.95), yaw=(-5.0, 5.0),
+                       tilt_max=0.0)
+    here = find_placement(seed, toolpath, rows, bounds, **FAST)
+    pooled = find_placement(seed, toolpath, rows, bounds, **{**FAST, "jobs": 2})
+    np.testing.assert_array_equal(pooled.q, here.q)
+    assert len(here.reports) > 20 and pooled.reports == here.reports
+
+
 def test_placements_rank_by_rows_then_one_continuous_choice_then_dexterity():
     from pmcam.setup import Placement
     every, most = np.ones(10, dtype=bool), np.r_[np.ones(9, dtype=bool), False]
