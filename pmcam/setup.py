@@ -42,7 +42,7 @@ import numpy as np
 from .machine import Machine
 from .parallel import mapper
 from .resolve import PathPoses, ResolutionSettings, StateSpace
-from .resolve.diagnostics import check_rows, feasible_rows, search_rows
+from .resolve.diagnostics import check_rows, feasible_rows, finest_shared
 from .row_bounds import OrientationBound, free_rows
 from .toolpath import Toolpath
 
@@ -239,7 +239,7 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     if detail:
         shared = pool is not None and pool.workers > 1
         reports = check_rows(space, settings, order,
-                             again=functools.partial(_finest_shared, pool, placed, sub, settings) if shared else None)
+                             again=functools.partial(finest_shared, pool, placed, sub, settings) if shared else None)
         feasible = np.ones(len(sub), dtype=bool)
         for r in reports:
             feasible[r.row] = r.feasible
@@ -253,22 +253,6 @@ def verify(machine: Machine, toolpath: Toolpath, rows, q, centre, tilt_max, sett
     return Placement(np.asarray(q, float), transform, np.asarray(rows), feasible,
                      float(best.min()) if len(best) else 0.0, float(best.mean()) if len(best) else 0.0,
                      [r for r in reports if not r.feasible])
-
-
-#: The fewest rows a worker searches in :func:`verify`'s shared search on the finest grid.
-CHECK_PART = 64
-
-
-def _finest_shared(pool, placed: Machine, sub: Toolpath, settings: ResolutionSettings, rows) -> list:
-    """The reports of rows ``rows`` of ``sub`` on the settings' finest grid (the second
-    search of :func:`check_rows`), the rows shared among the pool's workers."""
-    parts = np.array_split(rows, max(1, min(4 * pool.workers, len(rows) // CHECK_PART)))
-    return [r for part in pool.map(functools.partial(_finest_part, placed, sub, settings), parts) for r in part]
-
-
-def _finest_part(placed: Machine, sub: Toolpath, settings: ResolutionSettings, rows) -> list:
-    path = PathPoses(placed, sub)
-    return search_rows(StateSpace(placed, path, settings.finest(placed.geometry.r)), rows)
 
 
 def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,

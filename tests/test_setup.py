@@ -115,7 +115,7 @@ def test_the_either_mode_count_adds_the_rows_only_the_other_working_mode_reaches
 def test_the_check_shared_among_workers_reports_as_the_check_in_one_process(seed, monkeypatch):
     """verify's search of the near misses on the finest grid, split among a pool's workers
     (here in this process, one row a part), gives the same verdicts and the same reports."""
-    import pmcam.setup
+    import pmcam.resolve.diagnostics
     from pmcam.parallel import Mapper
     toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", seed)
     rows = cut_rows(toolpath)[::4]
@@ -125,7 +125,7 @@ def test_the_check_shared_among_workers_reports_as_the_check_in_one_process(seed
     def pool_map(f, *xs):
         parts.append(len(xs[0]))
         return list(map(f, *xs))
-    monkeypatch.setattr(pmcam.setup, "CHECK_PART", 1)
+    monkeypatch.setattr(pmcam.resolve.diagnostics, "SHARED_PART", 1)
     alone = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings())
     shared = verify(seed, toolpath, rows, q, centre, 30.0, ResolutionSettings(), pool=Mapper(pool_map, 3))
     assert parts == [12]                     # 4 parts a worker: there are more near misses

@@ -1,7 +1,8 @@
 """What a resolution is measured against and what it reports of rows it cannot fix.
 
 - Row diagnostics (:func:`search_rows`): the full-grid search at single rows, the best
-  state if some state is feasible, else the nearest to feasibility, with its violations.
+  state if some state is feasible, else the nearest to feasibility, with its violations
+  (:func:`finest_shared`: its search on the finest grid, shared among processes).
 - Singular crossings (:func:`singular_crossings`): row ranges where every state has
   (practically) zero dexterity, which no choice avoids.
 - Baselines (:func:`compare_baselines`): the chosen solution against the per-pose greedy
@@ -13,6 +14,7 @@ Angles rad (degrees in the metrics named ``_deg``), lengths in the machine unit.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -21,6 +23,7 @@ from ..frames import wrap_angle
 from ..kinematics import inverse_kinematics
 from .dp import trapezoid_weights
 from .grid import StateSpace
+from .path import PathPoses
 from .results import RowReport, SegmentKnots
 from .segment import runs
 from .settings import NEAR_MISS, SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
@@ -110,6 +113,24 @@ def check_rows(space: StateSpace, settings: ResolutionSettings, rows, screen: bo
         rows = rows[~feasible_rows(space, settings, rows)]
     finest = StateSpace(space.machine, space.path, settings.finest(space.machine.geometry.r))
     return search_rows(space, rows, finest, progress, again)
+
+
+#: The fewest rows a worker searches in :func:`finest_shared`.
+SHARED_PART = 64
+
+
+def finest_shared(pool, machine, toolpath, settings: ResolutionSettings, rows) -> list[RowReport]:
+    """The reports of ``toolpath``'s rows ``rows`` on the settings' finest grid, the rows
+    shared among the workers of ``pool`` (a :class:`pmcam.parallel.Mapper`): the second
+    search of :func:`check_rows` (its ``again``), where each row's report is its own."""
+    parts = np.array_split(rows, max(1, min(4 * pool.workers, len(rows) // SHARED_PART)))
+    found = pool.map(functools.partial(_finest_part, machine, toolpath, settings), parts)
+    return [r for part in found for r in part]
+
+
+def _finest_part(machine, toolpath, settings: ResolutionSettings, rows) -> list[RowReport]:
+    path = PathPoses(machine, toolpath)
+    return search_rows(StateSpace(machine, path, settings.finest(machine.geometry.r)), rows)
 
 
 def _search(space: StateSpace, rows: np.ndarray, hear) -> list[RowReport]:
