@@ -93,8 +93,14 @@ def poses_to_transforms(poses):
 def transforms_to_poses(transforms):
     """Inverse of :func:`poses_to_transforms`: ``(..., 4, 4)`` to ``(..., 6)``, rad."""
     transforms = np.asarray(transforms, dtype=float)
-    phi, theta, psi = matrix_to_zyz(transforms[..., :3, :3])
-    return np.concatenate([transforms[..., :3, 3], np.stack([phi, theta, psi], axis=-1)], axis=-1)
+    return frame_to_poses(transforms[..., :3, 3], transforms[..., :3, :3])
+
+
+def frame_to_poses(origin, rotation):
+    """Poses ``(..., 6)`` of frames given by their origins ``(..., 3)`` and rotation
+    matrices ``(..., 3, 3)``, rad."""
+    phi, theta, psi = matrix_to_zyz(rotation)
+    return np.concatenate([np.asarray(origin, dtype=float), np.stack([phi, theta, psi], axis=-1)], axis=-1)
 
 
 def invert_transforms(transforms):

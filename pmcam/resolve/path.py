@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import store
-from ..frames import axis_to_tilt_azimuth, matrix_to_zyz, zyz_to_matrix
+from ..frames import axis_to_tilt_azimuth, frame_to_poses, zyz_to_matrix
 from ..machine import Machine
 from ..toolpath import Toolpath
 
@@ -132,8 +132,7 @@ class PathPoses:
             rot = np.broadcast_to((turned @ back)[extra], tau.shape + (3, 3))
         tcp = positions @ workpiece[:3, :3].T + workpiece[:3, 3]
         origin = tcp[extra] - rot @ tool[:3, 3]
-        phi, theta, psi = matrix_to_zyz(rot)
-        return np.concatenate([origin, np.stack([phi, theta, psi], axis=-1)], axis=-1)
+        return frame_to_poses(origin, rot)
 
     def sample_poses(self, a: int, b: int, tau) -> np.ndarray:
         """Platform poses (b - a, 6) of samples a..b-1 at torsions tau ((b - a,) rad)."""
