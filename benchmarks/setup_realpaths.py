@@ -5,10 +5,13 @@ Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--pl
 Prints, per file and tool: the share of cut rows feasible with the part's centre at
 (0, 0, 2.1) dm and no turn, with the best single placement (and its search time), the best
 placement of a search that counts either working mode as the issue's reference model did
-(to compare the searches; a plan can use only the rest's mode), and the setups that cover
-every reachable row (each holding the rows one continuous choice reaches); with ``--plan``
-each setup is then planned as ``pmcam plan -m SETUP.toml`` would plan it, and the refusals
-are printed with their reasons. Targets: each single-setup search within 60 s on the
+(to compare the searches; a plan can use only the rest's mode), the orientation limit (the
+most rows the tilt and torsion limits alone allow at any turn of the part, on the
+resolution's 5 deg torsion grid: no placement's share in either mode passes it; for the
+tilted tool also on a 1.25 deg grid, where the torsion decides the platform's tilt), and
+the setups that cover every reachable row (each holding the rows one continuous choice
+reaches); with ``--plan`` each setup is then planned as ``pmcam plan -m SETUP.toml`` would
+plan it, and the refusals are printed with their reasons. Targets: each single-setup search within 60 s on the
 2-core machine; shares at least those the issue measured with a reference search.
 """
 
@@ -20,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from pmcam.rest import load_machine
-from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, verify
+from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, orientation_limit, verify
 from pmcam.setups import find_setups
 from pmcam.resolve import ResolutionSettings
 from pmcam.toolpath import read_toolpath
@@ -40,7 +43,7 @@ def main():
     parser.add_argument("--tool", choices=["straight", "tilted"], help="only the straight or the tilted tool")
     args = parser.parse_args()
     print(f"{'toolpath':<36} {'tool':<10} {'rows':>6} {'centred':>8} {'best':>7} {'either':>7} {'search s':>9} "
-          f"{'either search':>14} {'setups':>7} {'covered':>8} {'setups s':>9}{'  planned' if args.plan else ''}")
+          f"{'either search':>14} {'orient. limit':>15} {'setups':>7} {'covered':>8} {'setups s':>9}{'  planned' if args.plan else ''}")
     for name, units in FILES:
         if args.only and not any(text in name for text in args.only):
             continue
@@ -57,11 +60,14 @@ def main():
             best = find_placement(machine, toolpath, jobs=0)
             search = time.perf_counter() - t
             either = find_placement(machine, toolpath, jobs=0, modes="either")
+            limit = f"{orientation_limit(machine, toolpath)[0]:.1%}"
+            if label.startswith("tilted"):
+                limit += f" ({orientation_limit(machine, toolpath, torsion_step_deg=1.25)[0]:.1%})"
             plan = find_setups(machine, toolpath, args.setups_max, Bounds.of(machine), jobs=0)
             covered = 1 - len(plan.unreachable) / len(rows)
             print(f"{name:<36} {label:<10} {len(rows):>6} {centred:>8.1%} {best.share:>7.1%} "
                   f"{best.share_either_mode:>7.1%} {search:>9.1f} "
-                  f"{either.share_either_mode:>14.1%} {len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}"
+                  f"{either.share_either_mode:>14.1%} {limit:>15} {len(plan.setups):>7} {covered:>8.1%} {plan.seconds:>9.1f}"
                   + (plan_setups(machine_ref, machine, toolpath, plan) if args.plan else ""), flush=True)
 
 

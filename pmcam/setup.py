@@ -367,29 +367,62 @@ def _first_population(size: int, box, seed: int) -> np.ndarray:
     return low + unit * (high - low)
 
 
-def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: int, seed: int):
+#: Generations of the search over the part's turn alone (:func:`_turns`), and the rows
+#: (spread along the path) it counts at most.
+TURN_GENERATIONS = 20
+TURN_ROWS = 1024
+#: :func:`orientation_limit`'s search over the turn: its population and generations.
+LIMIT_POPULATION = 96
+LIMIT_GENERATIONS = 60
+
+
+def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: int, seed: int,
+           rows=None, generations: int = TURN_GENERATIONS):
     """The turns of the part (the free ones of yaw, tx, ty) that the tilt and torsion limits
     allow the most rows at, best first: the final population of a search over them alone
     by :class:`OrientationBound` (no inverse kinematics: a millisecond or so an
-    evaluation); None where no turn is free."""
+    evaluation) for ``generations``, counting the bound's ``rows`` (default: TURN_ROWS of
+    them spread along the path); None where no turn is free."""
     from scipy.optimize import differential_evolution
     turn = free.copy()
     turn[:3] = False
     if not turn.any():
         return None
-    rows = _spread(len(bound.flat), TURN_ROWS)
+    if rows is None:
+        rows = _spread(len(bound.flat), TURN_ROWS)
     energy = functools.partial(_turn_energy, bound, centre, bounds.tilt_max, fixed, turn, rows)
     result = differential_evolution(energy, list(zip(bounds.low[turn], bounds.high[turn])),
                                     popsize=max(1, size // int(turn.sum())),
-                                    maxiter=TURN_GENERATIONS, seed=seed, polish=False, tol=0.0, atol=0.0,
+                                    maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
                                     init="sobol", updating="deferred")
     return result.population[np.argsort(result.population_energies, kind="stable")]
 
 
-#: Generations of the search over the part's turn alone (:func:`_turns`), and the rows
-#: (spread along the path) it counts at most.
-TURN_GENERATIONS = 20
-TURN_ROWS = 1024
+def orientation_limit(machine: Machine, toolpath: Toolpath, rows=None, bounds: Bounds | None = None,
+                      torsion_step_deg: float | None = None, seed: int = 0, generations: int = LIMIT_GENERATIONS):
+    """The largest share of ``rows`` (default: every cut row) whose tool orientation the
+    tilt and torsion limits allow at some torsion of a grid of ``torsion_step_deg``
+    (default: the resolution's), over the turns of the part within ``bounds``, and a
+    placement q (6,) at that turn (its position the box's low corner: the bound does not
+    depend on it); (None, None) where the file pins some torsion. No placement's share in
+    either mode on that grid passes the share at its turn; the turns are searched (by
+    :class:`OrientationBound` on every row, no inverse kinematics), not enumerated, so the
+    figure is the most that search found (in ``generations`` of it)."""
+    rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
+    bounds = bounds or Bounds.of(machine)
+    step = ResolutionSettings().torsion_step_deg if torsion_step_deg is None else torsion_step_deg
+    bound = OrientationBound.of(machine, toolpath.take(rows),
+                                dataclasses.replace(ResolutionSettings(), torsion_step_deg=step))
+    if bound is None:
+        return None, None
+    centre, q = bounding_centre(toolpath, rows), bounds.low.copy()
+    free = bounds.high > bounds.low
+    turned = _turns(bound, centre, bounds, q, free, LIMIT_POPULATION, seed, rows=slice(None),
+                    generations=generations)
+    if turned is not None:
+        q[3:][free[3:]] = turned[0]
+    return float(bound.allowed(placement_transform(q, centre, bounds.tilt_max)[:3, :3]).mean()), q
+
 
 
 def _turn_energy(bound: OrientationBound, centre, tilt_max: float, fixed, turn, rows, x) -> float:

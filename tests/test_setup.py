@@ -13,7 +13,7 @@ from pmcam.inputs import InputOptions
 from pmcam.machine import read_machine
 from pmcam.resolve import ResolutionSettings
 from pmcam.rest import load_machine
-from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, verify
+from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, rotation_z, verify
 from pmcam.setup_files import setup_file
 from pmcam.toolpath import read_toolpath
 from pmcam_cli.main import cli
@@ -434,3 +434,35 @@ def test_a_positioning_move_plan_refuses_drops_the_shorter_run_beside_it(seed, t
     assert {r.violations[0]["constraint"] for r in dropped} == {
         "positioning move from row 45 to row 56: no path through feasible states"}
     assert len(calls) == 4 + 3                      # rest, three runs, rest; then rest, two runs, rest
+
+
+def test_the_orientation_limit_is_the_bound_at_its_turn_and_no_random_turn_passes_it():
+    """orientation_limit's share is the orientation bound's at the placement it returns, on
+    its torsion grid; no random turn within the bounds allows more rows of a dome whose
+    tool normals lean to 85 deg (more than a turn can bring within the tilt limit); a
+    the turn fixed it is the bound at that turn, and a finer torsion grid there allows at
+    least as many rows (its cells hold the coarser grid's)."""
+    from pmcam.resolve import PathPoses
+    from pmcam.row_bounds import OrientationBound
+    from pmcam.setup import orientation_limit
+    from pmcam.toolpath import Toolpath
+    machine = load_machine(str(SAMPLES / "seed-dm-tilted-tool.toml"))
+    t = np.linspace(0.0, 1.0, 150)
+    polar, azimuth = np.radians(85.0) * t, 2 * np.pi * 5 * t
+    normals = np.column_stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)])
+    toolpath = Toolpath("dome", 0.3 * normals, normals, None, None, np.full(150, 30.0), np.zeros(150, bool),
+                        np.arange(150) + 2)
+    rows, bounds = cut_rows(toolpath), Bounds.of(machine)
+    centre = bounding_centre(toolpath, rows)
+    share, q = orientation_limit(machine, toolpath, generations=12)
+    bound = OrientationBound(machine, PathPoses(machine, toolpath).rotations[:], np.radians(np.arange(-180, 180, 5.0)))
+    assert share == bound.allowed(placement_transform(q, centre, bounds.tilt_max)[:3, :3]).mean()
+    rng = np.random.default_rng(5)
+    shares = [bound.allowed(placement_transform(np.r_[0, 0, 0, turn], centre, bounds.tilt_max)[:3, :3]).mean()
+              for turn in rng.uniform([-180, -30, -30], [180, 30, 30], (200, 3))]
+    assert 0.0 < max(shares) <= share < 1.0          # the turn binds here, and the search beats chance
+    fixed = Bounds(bounds.low.copy(), bounds.high.copy(), 0.0)
+    fixed.low[3:] = fixed.high[3:] = [40.0, 0.0, 0.0]
+    at_turn, q = orientation_limit(machine, toolpath, bounds=fixed)
+    assert q[3] == 40.0 and at_turn == bound.allowed(rotation_z(40.0)).mean() < 1.0
+    assert orientation_limit(machine, toolpath, bounds=fixed, torsion_step_deg=1.25)[0] >= at_turn
