@@ -308,7 +308,7 @@ def find_placement(machine: Machine, toolpath: Toolpath, rows=None, bounds: Boun
         with mapper(jobs, scheduler) as pool:
             population, first = _first_population(per_generation, box, seed), _inside(start[free], box)
             if bound is not None:
-                turned = _turns(bound, centre, bounds, fixed, free, per_generation, seed)
+                turned = _turns(bound, centre, bounds, fixed, free, per_generation, seed, workers=pool.map)
                 if turned is not None:
                     population[:, int(free[:3].sum()):] = turned[:per_generation]
                 in_bound = _spread(len(rows), MIDDLE_ROWS)
@@ -377,12 +377,13 @@ LIMIT_GENERATIONS = 60
 
 
 def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: int, seed: int,
-           rows=None, generations: int = TURN_GENERATIONS):
+           rows=None, generations: int = TURN_GENERATIONS, workers=1):
     """The turns of the part (the free ones of yaw, tx, ty) that the tilt and torsion limits
     allow the most rows at, best first: the final population of a search over them alone
     by :class:`OrientationBound` (no inverse kinematics: a millisecond or so an
     evaluation) for ``generations``, counting the bound's ``rows`` (default: TURN_ROWS of
-    them spread along the path); None where no turn is free."""
+    them spread along the path), each generation mapped by ``workers`` (as scipy's); None
+    where no turn is free."""
     from scipy.optimize import differential_evolution
     turn = free.copy()
     turn[:3] = False
@@ -394,7 +395,7 @@ def _turns(bound: OrientationBound, centre, bounds: Bounds, fixed, free, size: i
     result = differential_evolution(energy, list(zip(bounds.low[turn], bounds.high[turn])),
                                     popsize=max(1, size // int(turn.sum())),
                                     maxiter=generations, seed=seed, polish=False, tol=0.0, atol=0.0,
-                                    init="sobol", updating="deferred")
+                                    init="sobol", updating="deferred", workers=workers)
     return result.population[np.argsort(result.population_energies, kind="stable")]
 
 
