@@ -25,8 +25,10 @@ check`` checks rows, and ranked by the rows feasible, then (among those that hol
 row) whether one continuous choice reaches them all, as a setup's rows are resolved
 (:func:`pmcam.plannable.plannable_rows`), then the least dexterity, then the mean.
 
-Several setups, when one placement cannot hold a toolpath: :mod:`pmcam.setups`; the machine
-file a placement writes: :mod:`pmcam.setup_files`.
+:func:`orientation_limit` is the most rows the tilt and torsion limits allow at any turn of
+the part, the bound that no placement's share passes. Several setups, when one placement
+cannot hold a toolpath: :mod:`pmcam.setups`; the machine file a placement writes:
+:mod:`pmcam.setup_files`.
 """
 
 from __future__ import annotations
