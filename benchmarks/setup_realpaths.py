@@ -11,8 +11,9 @@ resolution's 5 deg torsion grid: no placement's share in either mode passes it; 
 tilted tool also on a 1.25 deg grid, where the torsion decides the platform's tilt), and
 the setups that cover every reachable row (each holding the rows one continuous choice
 reaches); with ``--plan`` each setup is then planned as ``pmcam plan -m SETUP.toml`` would
-plan it, and the refusals are printed with their reasons. Targets: each single-setup search within 60 s on the
-2-core machine; shares at least those the issue measured with a reference search.
+plan it, and the refusals are printed with their reasons. Targets: each single-setup search
+within 60 s on the 2-core machine; shares at least those the issue measured with a
+reference search.
 """
 
 import argparse

@@ -413,9 +413,10 @@ def orientation_limit(machine: Machine, toolpath: Toolpath, rows=None, bounds: B
     figure is the most that search found (in ``generations`` of it)."""
     rows = cut_rows(toolpath) if rows is None else np.asarray(rows, dtype=int)
     bounds = bounds or Bounds.of(machine)
-    step = ResolutionSettings().torsion_step_deg if torsion_step_deg is None else torsion_step_deg
-    bound = OrientationBound.of(machine, toolpath.take(rows),
-                                dataclasses.replace(ResolutionSettings(), torsion_step_deg=step))
+    settings = ResolutionSettings()
+    if torsion_step_deg is not None:
+        settings = dataclasses.replace(settings, torsion_step_deg=torsion_step_deg)
+    bound = OrientationBound.of(machine, toolpath.take(rows), settings)
     if bound is None:
         return None, None
     centre, q = bounding_centre(toolpath, rows), bounds.low.copy()
@@ -425,7 +426,6 @@ def orientation_limit(machine: Machine, toolpath: Toolpath, rows=None, bounds: B
     if turned is not None:
         q[3:][free[3:]] = turned[0]
     return float(bound.allowed(placement_transform(q, centre, bounds.tilt_max)[:3, :3]).mean()), q
-
 
 
 def _turn_energy(bound: OrientationBound, centre, tilt_max: float, fixed, turn, rows, x) -> float:

@@ -439,7 +439,7 @@ def test_a_positioning_move_plan_refuses_drops_the_shorter_run_beside_it(seed, t
 def test_the_orientation_limit_is_the_bound_at_its_turn_and_no_random_turn_passes_it():
     """orientation_limit's share is the orientation bound's at the placement it returns, on
     its torsion grid; no random turn within the bounds allows more rows of a dome whose
-    tool normals lean to 85 deg (more than a turn can bring within the tilt limit); a
+    tool normals lean to 85 deg (more than a turn can bring within the tilt limit); with
     the turn fixed it is the bound at that turn, and a finer torsion grid there allows at
     least as many rows (its cells hold the coarser grid's)."""
     from pmcam.resolve import PathPoses
