@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from pmcam.rest import load_machine
-from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, orientation_limit, verify
+from pmcam.placement import Bounds, bounding_centre, cut_rows
+from pmcam.setup import find_placement, orientation_limit, verify
 from pmcam.setups import find_setups
 from pmcam.resolve import ResolutionSettings
 from pmcam.toolpath import read_toolpath

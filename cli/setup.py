@@ -88,7 +88,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     from pmcam.io import write_json
     from pmcam.report import row_ranges
     from pmcam.rest import load_machine
-    from pmcam.setup import Bounds
+    from pmcam.placement import Bounds
     from pmcam.setup_files import write_setup_file
     from pmcam.setups import find_setups
     from pmcam.toolpath import read_toolpath, write_csv

@@ -19,7 +19,8 @@ import numpy as np
 from .machine import Machine
 from .plannable import plannable_rows
 from .resolve import ResolutionSettings
-from .setup import Bounds, Placement, cut_rows, find_placement
+from .placement import Bounds, cut_rows
+from .setup import Placement, find_placement
 from .toolpath import Toolpath
 
 

@@ -13,7 +13,8 @@ from pmcam.inputs import InputOptions
 from pmcam.machine import read_machine
 from pmcam.resolve import ResolutionSettings
 from pmcam.rest import load_machine
-from pmcam.setup import Bounds, bounding_centre, cut_rows, find_placement, placement_transform, rotation_z, verify
+from pmcam.placement import Bounds, bounding_centre, cut_rows, placement_transform, rotation_z
+from pmcam.setup import find_placement, verify
 from pmcam.setup_files import setup_file
 from pmcam.toolpath import read_toolpath
 from pmcam_cli.main import cli

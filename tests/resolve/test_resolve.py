@@ -381,7 +381,7 @@ def test_platform_poses_at_many_torsions_are_the_frame_chain_at_each(name, tool_
     from pmcam.frames import poses_to_transforms, transforms_to_poses
     from pmcam.rest import load_machine
     from pmcam.resolve import PathPoses
-    from pmcam.setup import placement_transform
+    from pmcam.placement import placement_transform
     machine = load_machine("seed").with_workpiece(placement_transform([0.1, -0.05, 0.2, 33.0, 10.0, -5.0],
                                                                       np.zeros(3), 30.0))
     mount = np.eye(4)
