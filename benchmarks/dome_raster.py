@@ -1,11 +1,11 @@
-"""The dome raster of issue 14: a five-axis finishing raster over a spherical patch, the
+"""The dome raster: a five-axis finishing raster over a spherical patch, the
 tool normal to the surface (tilted about 40 deg), zig-zag passes joined by one step-over
 chord each, one segment. Planned end to end by ``pmcam plan``: wall time, the cycle, and
 the jerk-limited cutting time against the velocity- and acceleration-limited optimum.
 
 Run by hand: ``python benchmarks/dome_raster.py [PASSES POINTS] [--saddle]`` (default
 250 x 400 = 100,000 poses; ``--saddle``: the same raster over a saddle, whose choice
-fails between knots at first and is repaired). Target (issue 14): 100,000 poses planned in at most 15 s end to end, the
+fails between knots at first and is repaired). Target: 100,000 poses planned in at most 15 s end to end, the
 jerk-limited time within 5 % of the optimum, the tolerance held at every corner.
 
 It also prints what stopping costs at the least: each pass is a rest-to-rest move along
@@ -79,7 +79,7 @@ def _rest_to_rest(length, v, a, j) -> tuple[float, float]:
     """Jerk-limited (ruckig) and velocity- and acceleration-limited durations of a
     one-dimensional rest-to-rest move of ``length``."""
     from ruckig import InputParameter, Ruckig, Trajectory
-    from pmcam.timing.stretch import rest_to_rest
+    from pmcam.timing.path_timing import rest_to_rest
     inp, trajectory = InputParameter(1), Trajectory(1)
     inp.current_position, inp.target_position = [0.0], [float(length)]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [float(v)], [float(a)], [float(j)]
@@ -90,10 +90,10 @@ def _rest_to_rest(length, v, a, j) -> tuple[float, float]:
 def stopping_cost(path: Path, points: int, feed: float = 30.0) -> tuple[float, float]:
     """(jerk-limited, velocity- and acceleration-limited) least durations of the passes
     and step-overs as stops make them (module docstring), in seconds."""
-    from pmcam.inputs import InputOptions
+    from pmcam.jobs.inputs import InputOptions
     from pmcam.resolve import ResolutionSettings, resolve
     from pmcam.timing import ruckig_move
-    from pmcam.timing.stretch import line_optimum
+    from pmcam.timing.path_timing import line_optimum
     machine, toolpath = InputOptions().load(path, lambda fraction: None)
     res = resolve(machine, toolpath, ResolutionSettings())
     q, p = np.asarray(res.actuators), np.asarray(res.path.positions)

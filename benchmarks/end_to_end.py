@@ -5,7 +5,7 @@ five-axis helix resampled to N rows along the same path (written as CSV once, in
 temporary directory); ``pmcam plan`` runs as a separate process and its peak resident
 memory is read from the operating system (the peak resident set, and the peak of its
 anonymous part, polled every 20 ms: the rest is page cache of the row store and of the
-libraries, which the kernel reclaims). Targets (issue 7): 100,000 poses in at most
+libraries, which the kernel reclaims). Targets: 100,000 poses in at most
 15 s; 1,000,000 in at most 150 s with peak memory under 4 GiB; time growing linearly.
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 from pmcam.toolpath import read_toolpath
 
 sys.path.insert(0, str(Path(__file__).parent))

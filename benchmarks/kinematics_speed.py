@@ -2,7 +2,7 @@
 
 Run by hand: ``python benchmarks/kinematics_speed.py``. Poses are reachable poses in the
 seed machine's working region (tilt and torsion within their limits), 72 alphas each.
-Target (issue 2): at least 2,000,000 pairs/s on a 2-core machine.
+Target: at least 2,000,000 pairs/s on a 2-core machine.
 """
 
 import os
@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 
-from pmcam.dexterity import dexterity_indices, reference_indices
-from pmcam.kinematics import platform_geometry
-from pmcam.rest import load_machine
+from pmcam.machine.dexterity import dexterity_indices, reference_indices
+from pmcam.machine.kinematics import platform_geometry
+from pmcam.machine.rest import load_machine
 
 
 def poses(n, seed=0):

@@ -1,4 +1,4 @@
-"""Checking and resolving a 100,000-pose toolpath (issue 3 target: at most 10 s here).
+"""Checking and resolving a 100,000-pose toolpath (target: at most 10 s here).
 
 Run by hand: ``python benchmarks/resolve_speed.py [N]``. The toolpath is the bundled
 five-axis helix resampled to N poses (default 100,000) along the same path, and a
@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 from pmcam.resolve import resolve
-from pmcam.report import check_report
+from pmcam.report.rows import check_report
 from pmcam.toolpath import read_toolpath
 
 SAMPLES = Path(__file__).parent.parent / "samples"

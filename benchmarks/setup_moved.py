@@ -1,4 +1,4 @@
-"""Issue 15 on parts of its kind beyond the real four: a bundled five-axis sample (each one
+"""Placement on parts beyond the four real toolpaths: a bundled five-axis sample (each one
 plans where it is) moved and turned away from the workspace at random, then `pmcam setup`
 with its defaults, then `pmcam plan` on what it wrote.
 

@@ -1,10 +1,10 @@
-"""Issue 15: `pmcam setup` on the four real toolpaths of ../shared/realpaths, on seed-dm with
+"""`pmcam setup` on four real CAM toolpaths (a directory of them, given), on seed-dm with
 the straight tool and with the tool at 35 deg (samples/seed-dm-tilted-tool.toml).
 
-Run by hand: ``python benchmarks/setup_realpaths.py [DIR] [--setups-max N] [--plan] [--only TEXT] [--tool straight|tilted]``.
+Run by hand: ``python benchmarks/setup_realpaths.py DIR [--setups-max N] [--plan] [--only TEXT] [--tool straight|tilted]``.
 Prints, per file and tool: the share of cut rows feasible with the part's centre at
 (0, 0, 2.1) dm and no turn, with the best single placement (and its search time), the best
-placement of a search that counts either working mode as the issue's reference model did
+placement of a search that counts either working mode as the reference model did
 (to compare the searches; a plan can use only the rest's mode), the orientation limit (the
 most rows the tilt and torsion limits alone allow at any turn of the part, on the
 resolution's 5 deg torsion grid: no placement's share in either mode passes it; for the
@@ -12,7 +12,7 @@ tilted tool also on a 1.25 deg grid, where the torsion decides the platform's ti
 the setups that cover every reachable row (each holding the rows one continuous choice
 reaches); with ``--plan`` each setup is then planned as ``pmcam plan -m SETUP.toml`` would
 plan it, and the refusals are printed with their reasons. Targets: each single-setup search
-within 60 s on the 2-core machine; shares at least those the issue measured with a
+within 60 s on the 2-core machine; shares at least those a reference measured with a
 reference search.
 """
 
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pmcam.rest import load_machine
-from pmcam.placement import Bounds, bounding_centre, cut_rows
-from pmcam.setup import find_placement, orientation_limit, verify
-from pmcam.setups import find_setups
+from pmcam.machine.rest import load_machine
+from pmcam.placement.frame import Bounds, bounding_centre, cut_rows
+from pmcam.placement.search import find_placement, orientation_limit, verify
+from pmcam.placement.setups import find_setups
 from pmcam.resolve import ResolutionSettings
 from pmcam.toolpath import read_toolpath
 
@@ -37,7 +37,7 @@ MACHINES = [("straight", "seed-dm"), ("tilted 35", str(Path(__file__).parent.par
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("dir", nargs="?", default=str(Path(__file__).parent.parent.parent / "shared" / "realpaths"))
+    parser.add_argument("dir", help="a directory of the real toolpaths (CSV files)")
     parser.add_argument("--setups-max", type=int, default=6)
     parser.add_argument("--plan", action="store_true", help="plan every setup found")
     parser.add_argument("--only", action="append", default=[], metavar="TEXT",
@@ -76,9 +76,9 @@ def main():
 def plan_setups(machine_ref, machine, toolpath, plan) -> str:
     """Each setup planned from its machine file and rows, as `pmcam setup` writes them:
     how many planned, and each refusal's reason."""
-    from pmcam.inputs import InputOptions
-    from pmcam.plan import PlanOptions, run_plan
-    from pmcam.setup_files import write_setup_file
+    from pmcam.jobs.inputs import InputOptions
+    from pmcam.jobs.plan import PlanOptions, run_plan
+    from pmcam.placement.setup_file import write_setup_file
     from pmcam.toolpath import write_csv
     refused = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -2,7 +2,7 @@
 about 1.5 deg wide in torsion, thinner than the 5 deg grid), planned on grids refined
 down to 1.25 deg, and the same spiral leaning to 52.7 deg, whose band closes in the rest's
 working mode (refused). Target: each decided within 30 s on the 2-core machine. Also
-``pmcam check``'s per-row answer on both (issue 16: "in seconds at that size").
+``pmcam check``'s per-row answer on both.
 
     python benchmarks/thin_passage.py
 """
@@ -17,10 +17,10 @@ sys.path.insert(0, str(Path(__file__).parent.parent / "samples"))
 import numpy as np  # noqa: E402
 
 from make_samples import thin  # noqa: E402
-from pmcam.check import CheckOptions, run_check  # noqa: E402
-from pmcam.report import plan_report, refusal_reason  # noqa: E402
+from pmcam.jobs.check import CheckOptions, run_check  # noqa: E402
+from pmcam.report.rows import plan_report, refusal_reason  # noqa: E402
 from pmcam.resolve import resolve  # noqa: E402
-from pmcam.rest import load_machine  # noqa: E402
+from pmcam.machine.rest import load_machine  # noqa: E402
 from pmcam.timing import time_plan  # noqa: E402
 from pmcam.toolpath import Toolpath  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""Time-parameterising a 100,000-pose path (issue 4 target: at most 10 s here).
+"""Time-parameterising a 100,000-pose path (target: at most 10 s here).
 
 Run by hand: ``python benchmarks/timing_speed.py [N]``. The bundled six-axis circle and
 five-axis helix, resampled to N poses along the same path, are resolved and then timed
@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 from pmcam.resolve import resolve
 from pmcam.timing import time_plan
 from pmcam.toolpath import read_toolpath

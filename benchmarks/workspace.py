@@ -1,4 +1,4 @@
-"""Issue 18: the whole usable workspace of ``seed`` with its boundary, at the default
+"""The whole usable workspace of ``seed`` with its boundary, at the default
 resolution and refined once more; every kind's volume with its stated error, and whether the
 two resolutions agree within their errors.
 
@@ -8,7 +8,7 @@ which adds the dexterity maps and the pictures) within 60 s on a 2-core machine.
 
 import time
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 from pmcam.workspace.kinds import FLAGS
 from pmcam.workspace.survey import SurveySettings, survey
 

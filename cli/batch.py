@@ -21,8 +21,8 @@ def command(ctx, toolpaths, out_dir, jobs, scheduler, **kw):
     status 0 when every plan succeeded, 1 otherwise."""
     from pathlib import Path
 
-    from pmcam.batch import run_batch, write_summary
-    from pmcam.rest import load_machine
+    from pmcam.jobs.batch import run_batch, write_summary
+    from pmcam.machine.rest import load_machine
 
     from .progress import progress_bar
     options = plan_options_from(kw, command="pmcam batch")

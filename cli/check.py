@@ -23,8 +23,8 @@ def command(ctx, toolpath, json_path, all_rows, whole_path, **kw):
     continuous choice holds are reported. Exit status 1 when any pose is infeasible (or,
     with --path, when the path cannot be followed).
     """
-    from pmcam.check import CheckOptions, run_check
-    from pmcam.report import row_ranges
+    from pmcam.jobs.check import CheckOptions, run_check
+    from pmcam.report.rows import row_ranges
 
     from .format import format_ranges
     from .progress import progress_bar

@@ -1,4 +1,4 @@
-"""Terminal formatting of pmcam's reports (the dictionaries of :mod:`pmcam.report`)."""
+"""Terminal formatting of pmcam's reports (the dictionaries of :mod:`pmcam.report.rows`)."""
 
 
 def format_ranges(ranges: list[dict]) -> list[str]:

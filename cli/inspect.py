@@ -50,7 +50,7 @@ def command(log, topic, csv_path, plot_path, scene_path, at, machine):
     if topic:
         if topic not in contents.topics:
             raise InputError(f"{log}: no topic {topic} (topics: {', '.join(sorted(contents.topics))})")
-        from pmcam.io import atomic_output
+        from pmcam.files.atomic import atomic_output
         rows = [dict(flatten(m), log_time_s=(t - contents.start_ns) / 1e9) for t, m in iter_messages(log, topic)]
         columns = ["log_time_s"] + [k for k in rows[0] if k != "log_time_s"] if rows else ["log_time_s"]
         with atomic_output(csv_path) as handle:
@@ -59,12 +59,12 @@ def command(log, topic, csv_path, plot_path, scene_path, at, machine):
                 handle.write(",".join("" if r.get(c) is None else str(r.get(c)) for c in columns) + "\n")
         click.echo(f"wrote {len(rows)} rows of {topic} to {csv_path}")
     if plot_path:
-        from pmcam.plots import plan_plot_from_log
-        from pmcam.rest import load_machine
+        from pmcam.report.plots import plan_plot_from_log
+        from pmcam.machine.rest import load_machine
         plan_plot_from_log(log, load_machine(machine or meta.get("machine", "seed")), plot_path)
     if scene_path:
         from pmcam.log.reader import scene_at
-        from pmcam.plots import scene_picture
+        from pmcam.report.plots import scene_picture
         ns = scene_ns if at is None else contents.start_ns + int(round(at * 1e9))
         state = scene_at(log, min(max(ns, contents.start_ns), contents.end_ns))
         seconds = (state.ns - contents.start_ns) / 1e9

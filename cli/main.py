@@ -1,6 +1,6 @@
 """The ``pmcam`` command group: logging, error mapping and the commands.
 
-Exit status (spec/interfaces.md): 0 done; 1 refused on the merits; 2 unusable input or
+Exit status (docs/formats.md): 0 done; 1 refused on the merits; 2 unusable input or
 usage; 3 an internal error of pmcam (a bug: run with --debug for the traceback).
 """
 

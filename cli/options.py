@@ -141,7 +141,7 @@ def timing_options(f):
 
 def inputs_from(kw: dict):
     """InputOptions from (and taken out of) a command's keyword arguments."""
-    from pmcam.inputs import InputOptions
+    from pmcam.jobs.inputs import InputOptions
     axis = kw.pop("tool_axis")
     return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"),
                         retract=kw.pop("retract", None), fmt=kw.pop("fmt"),
@@ -159,7 +159,7 @@ def plan_options_from(kw: dict, **outputs):
     options) and the given output paths and command line."""
     from pmcam.log import LogSettings
     from pmcam.log.writer import time_base
-    from pmcam.plan import PlanOptions
+    from pmcam.jobs.plan import PlanOptions
     from pmcam.timing import TimingSettings
     resolution = dataclasses.replace(resolution_from(kw), reconfigure=kw.pop("reconfigure"))
     timing = TimingSettings(feed=kw.pop("feed"), tolerance=kw.pop("tolerance"),

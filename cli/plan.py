@@ -7,7 +7,7 @@ from .options import input_options, plan_options_from, resolution_options, timin
 
 def _print_report(outcome, toolpath: str, objective: str) -> None:
     """The plan's report on standard output (warnings on standard error)."""
-    from pmcam.report import row_ranges
+    from pmcam.report.rows import row_ranges
 
     from .format import format_comparison, format_ranges, format_timing
     report, m, path = outcome.report, outcome.machine, outcome.toolpath
@@ -70,7 +70,7 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, la
     import sys
 
     from pmcam.errors import RefusedError
-    from pmcam.plan import overall_progress, run_plan
+    from pmcam.jobs.plan import overall_progress, run_plan
 
     from .progress import progress_bar
     argv = ctx.meta.get("pmcam.argv", sys.argv[1:])
@@ -81,7 +81,7 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, la
         import dataclasses
         from pathlib import Path
 
-        from pmcam.setup_files import place_and_write
+        from pmcam.placement.setup_file import place_and_write
         if options.inputs.work_offset is not None:
             raise click.UsageError("--setup auto places the workpiece itself; it does not take --work-offset")
         log_dir = Path(output).parent if output else Path(".")

@@ -85,15 +85,12 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     rows one continuous choice reaches, with the reconfigurations and positioning moves that
     plan will make (the others go to the next setup); in its toolpath every run of rows is
     entered and left backed off the machine's retract along the tool axis."""
-    from pmcam.io import write_json
-    from pmcam.report import row_ranges
-    from pmcam.rest import load_machine
-    from pmcam.placement import Bounds
-    from pmcam.setup_files import write_setup_file
-    from pmcam.setups import find_setups
-    from pmcam.toolpath import read_toolpath, write_csv
+    from pmcam.files.atomic import write_json
+    from pmcam.machine.rest import load_machine
+    from pmcam.placement.frame import Bounds
+    from pmcam.placement.setups import find_setups
+    from pmcam.toolpath import read_toolpath
 
-    from .format import format_ranges
     from .progress import progress_bar
     m = load_machine(machine)
     path = read_toolpath(toolpath, m, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
@@ -110,6 +107,25 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
         result = find_setups(m, path, None if count == "auto" else (count or 1), bounds,
                              progress=lambda done, total: update(done), **search)
     cut = sum(len(s.rows) for s in result.setups) + len(result.unreachable)
+    entries = _write_setups(m, machine, toolpath, path, result, stem, cut)
+    share = (cut - len(result.unreachable)) / cut if cut else 0.0
+    click.echo(f"{len(result.setups)} setup(s) cover {cut - len(result.unreachable)} of {cut} cut rows ({share:.1%}) "
+               f"in {result.seconds:.1f} s")
+    out_rows = _report_unreachable(path, result)
+    if json_path:
+        write_json(json_path, {"toolpath": toolpath, "machine": m.name, "cut_rows": cut, "setups": entries,
+                               "covered": cut - len(result.unreachable), "share": share,
+                               "unreachable": out_rows,
+                               "seconds": result.seconds})
+    if len(result.unreachable):
+        ctx.exit(1)
+
+
+def _write_setups(m, machine, toolpath, path, result, stem: Path, cut: int) -> list:
+    """Each setup's machine file and rows file written, its line printed; their JSON entries."""
+    from pmcam.placement.setup_file import write_setup_file
+    from pmcam.toolpath import write_csv
+
     entries = []
     for k, s in enumerate(result.setups, start=1):
         target = stem if k == 1 else stem.with_name(f"{stem.stem}-{k}{stem.suffix}")
@@ -128,14 +144,19 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
                    f"{q[2]:.4g}) {m.length_unit}, yaw {q[3]:.1f} deg, tilt ({q[4]:.1f}, {q[5]:.1f}) deg; least "
                    f"dexterity {s.placement.min_dexterity:.3f}, mean {s.placement.mean_dexterity:.3f}")
         click.echo(f"  pmcam plan {rows_file} -m {target}")     # (the rows file is in the machine unit)
-    share = (cut - len(result.unreachable)) / cut if cut else 0.0
-    click.echo(f"{len(result.setups)} setup(s) cover {cut - len(result.unreachable)} of {cut} cut rows ({share:.1%}) "
-               f"in {result.seconds:.1f} s")
+    return entries
+
+
+def _report_unreachable(path, result) -> list:
+    """The rows no setup holds, printed by range with the last search's verdict; their JSON rows."""
+    from pmcam.report.rows import row_ranges
+
+    from .format import format_ranges
     out_rows = []
     if len(result.unreachable) and result.last is not None:
         import dataclasses
 
-        from pmcam.report import row_entry
+        from pmcam.report.rows import row_entry
         last = result.last
         verdicts = {**result.cut_off, **{int(last.rows[r.row]): dataclasses.replace(r, row=int(last.rows[r.row]))
                                          for r in last.reports}}
@@ -144,10 +165,4 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
                    "them in a continuous plan; the last search's verdict on them):")
         for line in format_ranges(row_ranges(out_rows, include_feasible=True)):
             click.echo(line)
-    if json_path:
-        write_json(json_path, {"toolpath": toolpath, "machine": m.name, "cut_rows": cut, "setups": entries,
-                               "covered": cut - len(result.unreachable), "share": share,
-                               "unreachable": out_rows,
-                               "seconds": result.seconds})
-    if len(result.unreachable):
-        ctx.exit(1)
+    return out_rows

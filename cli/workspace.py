@@ -53,12 +53,12 @@ def command(ctx, machine, x, y, z, step, levels, orientations, total_tilt, total
     heights (Figure 3)."""
     import numpy as np
 
-    from pmcam.io import write_csv, write_json
-    from pmcam.plots import dexterity_maps, workspace_figure
-    from pmcam.rest import load_machine
-    from pmcam.workspace import PoseGrid, axis_values, dexterity_map
-    from pmcam.workspace.kinds import FLAGS, orientation_set
-    from pmcam.workspace.mesh import boundary_mesh, write_ply
+    from pmcam.files.atomic import write_json
+    from pmcam.jobs.workspace import write_dexterity_maps, write_lattice
+    from pmcam.machine.rest import load_machine
+    from pmcam.report.plots import dexterity_maps, workspace_figure
+    from pmcam.workspace import axis_values
+    from pmcam.workspace.kinds import orientation_set
     from pmcam.workspace.survey import SurveySettings, resolution_statement, survey
 
     from .progress import progress_bar
@@ -83,37 +83,10 @@ def command(ctx, machine, x, y, z, step, levels, orientations, total_tilt, total
         result = survey(m, settings, update)
     summary = result.summary()
     summary["resolution_statement"] = resolution_statement(result)
-    lat = result.lattice
-    # the sampled points: every lattice point in some region, with each kind's flags
-    keep = lat.flags.reshape(-1, lat.flags.shape[-1]).any(axis=1)
-    points = lat.points()[keep]
-    columns = [f"{k.name}_{f}" for k in result.kinds for f in FLAGS]
-    flags = lat.flags.reshape(-1, lat.flags.shape[-1])[keep].astype(int)
-    write_csv(out / "workspace_points.csv", ["x", "y", "z", "evaluated", *columns],
-              [points[:, 0], points[:, 1], points[:, 2], lat.evaluated.reshape(-1)[keep].astype(int),
-               *flags.T], ["%.10g"] * 3 + ["%d"] * (1 + len(columns)))
-    (out / "mesh").mkdir(exist_ok=True)
-    meshes = []
-    for i, kind in enumerate(result.kinds):
-        for name in FLAGS:
-            vertices, faces = boundary_mesh(lat, result.flag(i, name))
-            if len(faces):
-                target = out / "mesh" / f"{kind.name}_{name}.ply"
-                write_ply(target, vertices, faces, f"pmcam workspace: {m.name}, {kind.label}, {name}\\n"
-                                                   f"lattice {lat.h:g} {m.length_unit}")
-                meshes.append(target.name)
+    meshes = write_lattice(out, result, m)
     summary["meshes"] = meshes
     heights = list(map_z) or [2.0 * m.geometry.c / 2.0, 2.2 * m.geometry.c / 2.0]
-    size = m.geometry.R / 1.5
-    grid = PoseGrid(*(axis_values(-0.4 * size, 0.4 * size, 0.1 * size),) * 2, axis_values(2.0, 2.0, 1.0),
-                    axis_values(0.0, 300.0, 60.0), axis_values(0.0, np.degrees(m.tilt_max), 30.0),
-                    axis_values(-np.degrees(m.torsion_max), np.degrees(m.torsion_max), 30.0), alpha_step_deg=alpha_step)
-    square = axis_values(-0.4 * size, 0.4 * size, map_step or 0.02 * size)
-    maps = [dexterity_map(m, grid, h, square, square) for h in heights]
-    for dmap in maps:
-        yy, xx = np.meshgrid(dmap.y, dmap.x, indexing="ij")
-        write_csv(out / f"dexterity_z{dmap.z:g}.csv", ["x", "y", "z", "kappa_v_max", "kappa_w_max"],
-                  [xx.ravel(), yy.ravel(), np.full(xx.size, dmap.z), dmap.kappa_v.ravel(), dmap.kappa_w.ravel()])
+    maps = write_dexterity_maps(out, m, heights, map_step, alpha_step)
     dexterity_maps(maps, out / "dexterity.png")
     workspace_figure(result, out / "workspace.png", heights=[1.6 * m.geometry.c / 2.0, *heights])
     write_json(out / "workspace.json", summary)

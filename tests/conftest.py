@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 
 SAMPLES = Path(__file__).parent.parent / "samples"
 
@@ -66,7 +66,7 @@ def poses():
 def output_modes(machine, resolution, timing) -> np.ndarray:
     """The sign of det(J_a) at every output sample of a timed plan (N,), by forward
     kinematics of the executed actuator values."""
-    from pmcam.dexterity import dexterity_indices
+    from pmcam.machine.dexterity import dexterity_indices
     from pmcam.log.writer import sample_poses
     poses, alphas = sample_poses(machine, timing.samples, resolution)
     return np.sign(dexterity_indices(machine.geometry, poses, alphas[:, None]).det_ja[:, 0])

@@ -66,7 +66,7 @@ def test_the_walker_finds_a_cycle_when_there_is_one():
 def test_relative_imports_resolve_to_modules():
     known = modules()
     got = imports("pmcam.resolve.grid", known["pmcam.resolve.grid"], known)
-    assert {"pmcam.store", "pmcam.constraints", "pmcam.frames", "pmcam.machine", "pmcam.resolve.path",
+    assert {"pmcam.files.arrays", "pmcam.machine.constraints", "pmcam.machine.frames", "pmcam.machine.model", "pmcam.resolve.path",
             "pmcam.resolve.settings"} == got
 
 
@@ -77,23 +77,77 @@ def test_no_import_cycle_among_pmcams_modules():
     assert cycle is None, " -> ".join(cycle)
 
 
-@pytest.mark.parametrize("low, high", [
-    ("pmcam.machine", "pmcam.constraints"),       # parsing a machine file is pure
-    ("pmcam.io", "pmcam.report"),                 # atomic writing lives at the bottom
-    ("pmcam.report", "pmcam.resolve.diagnostics"),  # reports build dictionaries, call no solver
-    ("pmcam.resolve", "pmcam.timing"),
-    ("pmcam.timing", "pmcam.log"),
-], ids=["machine", "io", "report", "resolve", "timing"])
-def test_a_lower_layer_never_reaches_a_higher_one(low, high):
+# The layers, lowest first: a module imports only from its own package and the layers below.
+LAYERS = [
+    ("pmcam.errors", "pmcam.files", "pmcam.batch"),   # plumbing: errors, files and arrays, executors
+    ("pmcam.machine",),                               # the machine file, model, kinematics, constraints
+    ("pmcam.toolpath",),                              # the readers
+    ("pmcam.resolve",),                               # the centre-limb and torsion choice
+    ("pmcam.timing",),                                # cuts and moves in time
+    ("pmcam.workspace",),                             # the paper's workspace analysis
+    ("pmcam.log",),                                   # MCAP logs
+    ("pmcam.placement",),                             # what pmcam setup does
+    ("pmcam.report",),                                # tables, JSON reports, pictures
+    ("pmcam.jobs",),                                  # what one command runs
+]
+
+
+def layer_of(module: str) -> int:
+    for level, names in enumerate(LAYERS):
+        if any(module == n or module.startswith(n + ".") for n in names):
+            return level
+    raise AssertionError(f"{module} is in no layer")
+
+
+def package_of(module: str) -> str:
+    return ".".join(module.split(".")[:2])
+
+
+def test_every_module_is_in_a_layer_and_no_top_level_module_but_errors():
     known = modules()
-    graph = {name: imports(name, path, known) for name, path in known.items()}
-    seen, todo = set(), [m for m in known if m == low or m.startswith(low + ".")]
-    while todo:
-        m = todo.pop()
-        if m not in seen:
-            seen.add(m)
-            todo.extend(graph[m])
-    assert high not in seen
+    for name in known:
+        layer_of(name) if name != "pmcam" else None
+    top = sorted(p.name for p in PACKAGE.glob("*.py"))
+    assert top == ["__init__.py", "errors.py"]
+
+
+def test_no_module_climbs_to_a_higher_layer():
+    known = modules()
+    climbs = []
+    for name, path in known.items():
+        if name == "pmcam":
+            continue
+        for target in imports(name, path, known):
+            if target != "pmcam" and package_of(target) != package_of(name) and layer_of(target) > layer_of(name):
+                climbs.append(f"{name} -> {target}")
+    assert climbs == []
+
+
+def test_the_walker_sees_a_climb():
+    assert layer_of("pmcam.jobs.plan") > layer_of("pmcam.machine.model")
+    with pytest.raises(AssertionError, match="in no layer"):
+        layer_of("pmcam.utils")
+
+
+def test_package_faces_only_re_export():
+    """Every __init__.py is a short face: a docstring, imports and __all__ (under 40 lines)."""
+    for path in PACKAGE.rglob("__init__.py"):
+        text = path.read_text()
+        assert len(text.splitlines()) < 40, path
+        for node in ast.parse(text).body:
+            ok = isinstance(node, (ast.Import, ast.ImportFrom)) or (
+                isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)) or (
+                isinstance(node, ast.Assign) and [t.id for t in node.targets] in (["__all__"], ["__version__"]))
+            assert ok, f"{path}:{node.lineno}: a face does no work"
+
+
+def test_no_function_over_60_lines_and_no_module_over_400():
+    for path in list(PACKAGE.rglob("*.py")) + list((PACKAGE.parent / "cli").rglob("*.py")):
+        text = path.read_text()
+        assert len(text.splitlines()) <= 400, path
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                assert node.end_lineno - node.lineno + 1 <= 60, f"{path}:{node.lineno}: {node.name}"
 
 
 def test_the_library_never_imports_click():

@@ -1,4 +1,4 @@
-"""MCAP logs of plans, replayable in Foxglove (spec/interfaces.md, "Logs").
+"""MCAP logs of plans, replayable in Foxglove (docs/formats.md, "Logs").
 
 :mod:`~pmcam.log.messages` builds the messages from the plan's arrays at the logged
 samples (:mod:`~pmcam.log.scene` the mechanism's primitives), :mod:`~pmcam.log.writer`
@@ -8,9 +8,9 @@ gathers those arrays and writes the file, :mod:`~pmcam.log.reader` reads a log b
 are metres (Foxglove's unit), converted from the machine unit.
 """
 
-from .reader import LogContents, flatten, iter_messages, read_log
-from .schemas import SCHEMAS, TOPICS
-from .writer import LogSettings, attach_file, preview_rows, write_plan_log
+from pmcam.log.reader import LogContents, flatten, iter_messages, read_log
+from pmcam.log.schemas import SCHEMAS, TOPICS
+from pmcam.log.writer import LogSettings, attach_file, preview_rows, write_plan_log
 
 __all__ = ["write_plan_log", "LogSettings", "read_log", "iter_messages", "flatten", "LogContents", "TOPICS",
            "SCHEMAS", "preview_rows", "attach_file"]

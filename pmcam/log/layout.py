@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 
-from ..machine import ACTUATOR_NAMES, LENGTH_UNITS_M, Machine
+from pmcam.machine.model import ACTUATOR_NAMES, LENGTH_UNITS_M, Machine
 
 
 def _shares(fl, field: str, title: str, colours):

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..frames import torsion, wrap_angle
-from ..machine import ACTUATOR_NAMES, Machine
-from .schemas import LOG_INFO, LOG_WARNING
+from pmcam.machine.frames import torsion, wrap_angle
+from pmcam.machine.model import ACTUATOR_NAMES, Machine
+from pmcam.log.schemas import LOG_INFO, LOG_WARNING
 
 
 @dataclass
@@ -136,7 +136,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 def scene(plan: LoggedPlan, machine: Machine, scale: float, step: int):
     """The mechanism every ``step``-th logged sample (:mod:`.scene`); the base, rails,
     toolpath and tool once; a piece of trail for what was cut since the previous frame."""
-    from . import scene as drawing
+    from pmcam.log import scene as drawing
 
     frames = np.unique(np.append(np.arange(0, len(plan.stamps), step), len(plan.stamps) - 1))
     mech = drawing.mechanism(machine, plan.poses[frames], plan.position[frames])

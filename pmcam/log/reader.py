@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import LogFileError
+from pmcam.errors import LogFileError
 
 @dataclass
 class LogContents:

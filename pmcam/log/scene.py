@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constraints import evaluate_constraints
-from ..kinematics import PUS, SPU, platform_geometry
-from ..machine import Machine
+from pmcam.machine.constraints import evaluate_constraints
+from pmcam.machine.kinematics import PUS, SPU, platform_geometry
+from pmcam.machine.model import Machine
 
 #: Stroke left to the nearer end (share of the stroke) below which a limb is drawn red.
 NEAR_END = 0.05

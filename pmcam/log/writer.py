@@ -1,4 +1,4 @@
-"""Writing the MCAP log of a plan (spec/interfaces.md, "Logs"), with mcap's public API.
+"""Writing the MCAP log of a plan (docs/formats.md, "Logs"), with mcap's public API.
 
 Encoding: JSON messages on channels with JSON Schema schemas (:mod:`.schemas`). Time: one
 fixed time base per plan (the plan's start, in nanoseconds since the Unix epoch); a
@@ -20,17 +20,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, store
-from ..errors import InputError
-from ..dexterity import dexterity_indices
-from ..frames import poses_to_transforms
-from ..io import atomic_output
-from ..kinematics import forward_kinematics
-from ..machine import LENGTH_UNITS_M, Machine
-from ..timing import Samples
-from . import messages
-from .messages import LoggedPlan
-from .schemas import SCHEMAS, TOPICS
+from pmcam import __version__
+from pmcam.files import arrays as store
+from pmcam.errors import InputError
+from pmcam.machine.dexterity import dexterity_indices
+from pmcam.machine.frames import poses_to_transforms
+from pmcam.files.atomic import atomic_output
+from pmcam.machine.kinematics import forward_kinematics
+from pmcam.machine.model import LENGTH_UNITS_M, Machine
+from pmcam.timing import Samples
+from pmcam.log import messages
+from pmcam.log.messages import LoggedPlan
+from pmcam.log.schemas import SCHEMAS, TOPICS
 
 
 @dataclass(frozen=True)

@@ -18,15 +18,15 @@ import functools
 
 import numpy as np
 
-from .. import constraints
-from ..frames import wrap_angle
-from ..kinematics import inverse_kinematics
-from .dp import trapezoid_weights
-from .grid import StateSpace
-from .path import PathPoses
-from .results import RowReport, SegmentKnots
-from .segment import runs
-from .settings import NEAR_MISS, SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
+from pmcam.machine import constraints
+from pmcam.machine.frames import wrap_angle
+from pmcam.machine.kinematics import inverse_kinematics
+from pmcam.resolve.dp import trapezoid_weights
+from pmcam.resolve.grid import StateSpace
+from pmcam.resolve.path import PathPoses
+from pmcam.resolve.results import RowReport, SegmentKnots
+from pmcam.resolve.segment import runs
+from pmcam.resolve.settings import NEAR_MISS, SEARCH_BLOCK, SINGULAR_DEXTERITY, ResolutionSettings
 
 
 def _pick(grid, k: int, machine_mode: float):
@@ -121,7 +121,7 @@ SHARED_PART = 64
 
 def finest_shared(pool, machine, toolpath, settings: ResolutionSettings, rows) -> list[RowReport]:
     """The reports of ``toolpath``'s rows ``rows`` on the settings' finest grid, the rows
-    shared among the workers of ``pool`` (a :class:`pmcam.parallel.Mapper`): the second
+    shared among the workers of ``pool`` (a :class:`pmcam.batch.executors.Mapper`): the second
     search of :func:`check_rows` (its ``again``), where each row's report is its own."""
     parts = np.array_split(rows, max(1, min(4 * pool.workers, len(rows) // SHARED_PART)))
     found = pool.map(functools.partial(_finest_part, machine, toolpath, settings), parts)

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import store
-from ..constraints import alpha_free_values, evaluate_constraints, normalised_free, worst_free_margin
-from ..frames import torsion
-from ..machine import Machine
-from .path import PathPoses
-from .settings import ANGLE_SLACK, ResolutionSettings
+from pmcam.files import arrays as store
+from pmcam.machine.constraints import alpha_free_values, evaluate_constraints, normalised_free, worst_free_margin
+from pmcam.machine.frames import torsion
+from pmcam.machine.model import Machine
+from pmcam.resolve.path import PathPoses
+from pmcam.resolve.settings import ANGLE_SLACK, ResolutionSettings
 
 #: Poses whose alpha-free constraints are evaluated at once.
 FREE_CHUNK = 65536

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .grid import KnotSummary
+from pmcam.resolve.grid import KnotSummary
 
 #: Each level halves the steps.
 FACTOR = 2

@@ -17,10 +17,10 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .. import store
-from ..frames import axis_to_tilt_azimuth, frame_to_poses, zyz_to_matrix
-from ..machine import Machine
-from ..toolpath import Toolpath
+from pmcam.files import arrays as store
+from pmcam.machine.frames import axis_to_tilt_azimuth, frame_to_poses, zyz_to_matrix
+from pmcam.machine.model import Machine
+from pmcam.toolpath import Toolpath
 
 
 class PathPoses:

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import StateSpace
-from .settings import REFINE_OFFSETS, ResolutionSettings
+from pmcam.resolve.grid import StateSpace
+from pmcam.resolve.settings import REFINE_OFFSETS, ResolutionSettings
 
 
 class KnotFrames:

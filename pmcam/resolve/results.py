@@ -9,12 +9,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import store
-from .grid import KnotSummary
-from .path import PathPoses
-from .refine import KnotFrames
-from .settings import ResolutionSettings
-from .smooth import knot_curves
+from pmcam.files import arrays as store
+from pmcam.resolve.grid import KnotSummary
+from pmcam.resolve.path import PathPoses
+from pmcam.resolve.refine import KnotFrames
+from pmcam.resolve.settings import ResolutionSettings
+from pmcam.resolve.smooth import knot_curves
 
 
 @dataclass(frozen=True)
@@ -32,12 +32,12 @@ class Entry:
 class SegmentKnots:
     """Knots of one cutting segment (samples lo..hi-1) with the grid summary for maps.
 
-    s, alpha, tau : (K,) knot path parameters and the chosen angles (alpha unwrapped).
-    best_over_tau : (K, m) best feasible dexterity at each alpha of ``alphas`` (m,), the
-        segment's alpha grid (finer than the settings' where a thin passage refined it),
-        NaN where infeasible.
-    frames : the knots' tool frames (for baselines and checks).
-    failures : samples and knot-interval midpoints that fail with this choice (0: planned).
+    - s, alpha, tau : (K,) knot path parameters and the chosen angles (alpha unwrapped).
+    - best_over_tau : (K, m) best feasible dexterity at each alpha of ``alphas`` (m,), the
+      segment's alpha grid (finer than the settings' where a thin passage refined it),
+      NaN where infeasible.
+    - frames : the knots' tool frames (for baselines and checks).
+    - failures : samples and knot-interval midpoints that fail with this choice (0: planned).
     """
     lo: int
     hi: int

@@ -13,15 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import store
-from ..frames import wrap_angle
-from .dp import RunProblem, solve_run
-from .grid import KnotSummary, StateSpace
-from .passage import Outside, fine_arc, upsampled, upsampled_summary, widths
-from .refine import KnotFrames, refine
-from .results import SegmentKnots
-from .settings import ResolutionSettings
-from .smooth import smooth_knots
+from pmcam.files import arrays as store
+from pmcam.machine.frames import wrap_angle
+from pmcam.resolve.dp import RunProblem, solve_run
+from pmcam.resolve.grid import KnotSummary, StateSpace
+from pmcam.resolve.passage import Outside, fine_arc, upsampled, upsampled_summary, widths
+from pmcam.resolve.refine import KnotFrames, refine
+from pmcam.resolve.results import SegmentKnots
+from pmcam.resolve.settings import ResolutionSettings
+from pmcam.resolve.smooth import smooth_knots
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:

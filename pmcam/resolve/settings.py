@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ..dexterity import DEXTERITY_MEASURES
+from pmcam.machine.dexterity import DEXTERITY_MEASURES
 
 OBJECTIVES = DEXTERITY_MEASURES
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import StateSpace
-from .refine import KnotFrames
-from .settings import SMOOTHING_PULL, SMOOTHING_ROUNDS
+from pmcam.resolve.grid import StateSpace
+from pmcam.resolve.refine import KnotFrames
+from pmcam.resolve.settings import SMOOTHING_PULL, SMOOTHING_ROUNDS
 
 
 def clamped_knot_vector(s_k: np.ndarray) -> np.ndarray:

@@ -15,13 +15,13 @@ from typing import Callable
 
 import numpy as np
 
-from .. import store
-from ..constraints import evaluate_constraints
-from .grid import StateSpace
-from .passage import Outside
-from .results import SegmentKnots
-from .segment import GridCache, solve_segment
-from .settings import PROBE_ROUNDS, ResolutionSettings
+from pmcam.files import arrays as store
+from pmcam.machine.constraints import evaluate_constraints
+from pmcam.resolve.grid import StateSpace
+from pmcam.resolve.passage import Outside
+from pmcam.resolve.results import SegmentKnots
+from pmcam.resolve.segment import GridCache, solve_segment
+from pmcam.resolve.settings import PROBE_ROUNDS, ResolutionSettings
 
 
 def failing_midpoints(space: StateSpace, seg: SegmentKnots) -> np.ndarray:
@@ -59,7 +59,7 @@ MEASURES = ("kappa_v", "kappa_w", "sigma_min_ja", "dex", "worst")
 @dataclass
 class SampleValues:
     """Samples lo..hi-1 at a choice: their platform poses (n, 6) and each of MEASURES (n,),
-    in :mod:`pmcam.store` arrays; what the resolution reports per sample, kept from the
+    in :mod:`pmcam.files.arrays` arrays; what the resolution reports per sample, kept from the
     pass that checked the choice so that no second pass evaluates it again."""
     lo: int
     poses: np.ndarray

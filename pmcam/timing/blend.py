@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .. import store
+from pmcam.files import arrays as store
 
 #: A turn of the row chords (actuator space) beyond CORNER_DEG is a corner; one beyond
 #: REVERSAL_DEG a reversal, always a stop, and the default of

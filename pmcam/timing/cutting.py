@@ -21,17 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .. import store
-from ..errors import RefusedError
-from ..frames import poses_to_transforms
-from ..kinematics import forward_kinematics, inverse_kinematics
-from ..machine import Machine
-from ..resolve import Resolution, bracket
-from ..toolpath import Toolpath
-from .results import Timed, TimingSettings
-from .blend import (BLEND_ROUNDS, corner_rows, graded_points, inside_windows, polyline_deviation,
+from pmcam.files import arrays as store
+from pmcam.errors import RefusedError
+from pmcam.machine.frames import poses_to_transforms
+from pmcam.machine.kinematics import forward_kinematics, inverse_kinematics
+from pmcam.machine.model import Machine
+from pmcam.resolve import Resolution, bracket
+from pmcam.toolpath import Toolpath
+from pmcam.timing.results import Timed, TimingSettings
+from pmcam.timing.blend import (BLEND_ROUNDS, corner_rows, graded_points, inside_windows, polyline_deviation,
                     window_half_lengths)
-from .stretch import pieces_between, time_path
+from pmcam.timing.path_timing import pieces_between, time_path
 
 #: Spline points about r / SPLINE_POINTS_PER_R apart in s.
 SPLINE_POINTS_PER_R = 50

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..machine import ACTUATOR_NAMES
-from .results import Timed
-from .topp import FEED_LIMIT
+from pmcam.machine.model import ACTUATOR_NAMES
+from pmcam.timing.results import Timed
+from pmcam.timing.topp import FEED_LIMIT
 
 LIMIT_NAMES = ([f"{a} velocity" for a in ACTUATOR_NAMES] + [f"{a} acceleration" for a in ACTUATOR_NAMES]
                + ["feed"])

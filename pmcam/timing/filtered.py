@@ -17,7 +17,7 @@ the original's and its jerk ``(a_i(t) - a_i(t - T)) / T``; T is the smallest win
 which that stays within every jerk limit (found by bisection on the original profile),
 at most twice the longest a_i / j_i. What the first order leaves out (the path's
 curvature within a window, the average's speed above a dip of the limit curve) is
-caught on the output samples: :mod:`pmcam.timing.stretch` widens the window where only
+caught on the output samples: :mod:`pmcam.timing.path_timing` widens the window where only
 the jerk is exceeded, and solves the jerk program instead where more is, or where the
 filter costs more than a stop-and-start (on a stretch whose speed changes along it, the
 program does better).
@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import store
-from .sampling import stretched_clock
+from pmcam.files import arrays as store
+from pmcam.timing.profile_samples import stretched_clock
 
 #: Bisection steps for the window and the time step (share of the window) of the check.
 WINDOW_STEPS, CHECK_SHARE = 24, 0.125
@@ -115,7 +115,7 @@ def smallest_window(profile: Profile, accelerations, jerk_max, longest: float) -
 
 def filtered_samples(profile: Profile, window: float, rate: float):
     """t, s, s_dot, s_ddot of the filtered profile sampled at ``rate``, stretched to a
-    whole number of samples, in :mod:`pmcam.store` arrays a chunk at a time. Ends
+    whole number of samples, in :mod:`pmcam.files.arrays` arrays a chunk at a time. Ends
     exactly at rest."""
     total = profile.duration + window
     c, t, s, sd, sdd = stretched_clock(total, rate)

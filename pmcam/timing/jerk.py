@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import RefusedError
+from pmcam.errors import RefusedError
 
 #: Fractions of the end intervals added to the grid, graded towards each rest.
 GRADING = 1.3 ** -np.arange(1, 15)
@@ -231,7 +231,7 @@ def jerk_limited_pieces(cspl, s0, xbar, acc, jerk, iterations, window=2000):
     STOPPED of its largest value), each piece from rest to rest; the linearisation is
     repeated ``iterations`` times within a box around the last solution that narrows from
     BOX_WIDEST to BOX_NARROWEST. Returns a list of (s, x, d) for
-    :func:`pmcam.timing.sampling.sample_pieces`."""
+    :func:`pmcam.timing.profile_samples.sample_pieces`."""
     n = len(s0)
     stops = np.flatnonzero(xbar[1:-1] <= STOPPED * max(xbar.max(), 1e-300)) + 1
     cuts = np.unique(np.concatenate([[0], stops, [n - 1]]))

@@ -3,7 +3,7 @@
 A move is first tried as ruckig's jerk-limited, time-synchronised move of all seven
 actuators (straight in joint space), checked along the way by forward kinematics
 against every workspace constraint. One that leaves the workspace is planned in the
-machine's configuration space by OMPL (:mod:`pmcam.timing.planner`), timed jerk-limited
+machine's configuration space by OMPL (:mod:`pmcam.timing.ompl_moves`), timed jerk-limited
 and checked by forward kinematics at every output sample; should that fail, a straight
 path in tilt-and-torsion pose coordinates, its centre-limb angle resolved like a
 toolpath (either way round the tilt azimuth), or legs through one via pose with the
@@ -17,14 +17,14 @@ import math
 
 import numpy as np
 
-from ..constraints import evaluate_constraints
-from ..errors import RefusedError
-from ..frames import interpolate_pose, wrap_angle
-from ..kinematics import forward_kinematics, inverse_kinematics
-from ..machine import Machine
-from ..resolve import ResolutionSettings, resolve_poses
-from .results import Samples, Timed, TimingSettings
-from .stretch import ruckig_move, time_path
+from pmcam.machine.constraints import evaluate_constraints
+from pmcam.errors import RefusedError
+from pmcam.machine.frames import interpolate_pose, wrap_angle
+from pmcam.machine.kinematics import forward_kinematics, inverse_kinematics
+from pmcam.machine.model import Machine
+from pmcam.resolve import ResolutionSettings, resolve_poses
+from pmcam.timing.results import Samples, Timed, TimingSettings
+from pmcam.timing.path_timing import ruckig_move, time_path
 
 #: Pose-path samples per platform radius r of travel.
 PATH_SAMPLES_PER_R = 100
@@ -146,9 +146,9 @@ def alpha_move(machine: Machine, pose, alpha_from: float, alpha_to: float, setti
 def ompl_move(machine: Machine, start_pose, start_alpha, end_pose, end_alpha, settings: TimingSettings,
               keep=None) -> Timed | None:
     """A positioning move planned in configuration space by OMPL
-    (:mod:`pmcam.timing.planner`; ``keep`` a further validity test of platform poses) and
+    (:mod:`pmcam.timing.ompl_moves`; ``keep`` a further validity test of platform poses) and
     timed as a path without a feed; None where no path is found."""
-    from .planner import configuration, distance, plan_configurations, poses_of
+    from pmcam.timing.ompl_moves import configuration, distance, plan_configurations, poses_of
     configs = plan_configurations(machine, configuration(start_pose, start_alpha), configuration(end_pose, end_alpha),
                                   keep)
     if configs is None:
@@ -187,7 +187,7 @@ def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, ta
                        resolution_settings, valid)
     if route is not None:
         return route
-    from .planner import PLAN_CHECKS
+    from pmcam.timing.ompl_moves import PLAN_CHECKS
     raise RefusedError(f"{label} leaves the workspace in joint space, and no path through feasible "
                        f"states joins its ends: OMPL's search of the configuration space found none in "
                        f"{PLAN_CHECKS:,} edge checks, nor does a path straight in position, tilt and torsion, directly "

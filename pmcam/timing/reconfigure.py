@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import RefusedError
-from ..machine import Machine
-from ..resolve import ResolutionSettings
-from .positioning import check_move, pose_path_move, positioning
-from .results import Samples, TimingSettings
+from pmcam.errors import RefusedError
+from pmcam.machine.model import Machine
+from pmcam.resolve import ResolutionSettings
+from pmcam.timing.positioning import check_move, pose_path_move, positioning
+from pmcam.timing.results import Samples, TimingSettings
 
 #: Share of the retract that the change of branch may give back to round-off.
 PLANE_SLACK = 1e-6

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import store
-from .blend import REVERSAL_DEG
+from pmcam.files import arrays as store
+from pmcam.timing.blend import REVERSAL_DEG
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class Samples:
 
     @staticmethod
     def concatenate(parts: list["Samples"]) -> "Samples":
-        """The parts one after the other (the join sample once), in :mod:`pmcam.store` arrays."""
+        """The parts one after the other (the join sample once), in :mod:`pmcam.files.arrays` arrays."""
         parts = [p for p in parts if len(p.t)]
         total = sum(len(p.t) for p in parts) - max(len(parts) - 1, 0)
         out = Samples(store.empty(total), store.empty((total, 7)), store.empty((total, 7)),
@@ -62,7 +62,7 @@ class Samples:
         return out
 
     def take(self, rows: np.ndarray) -> "Samples":
-        """The samples at sorted indices ``rows``, in memory (:func:`pmcam.store.take`)."""
+        """The samples at sorted indices ``rows``, in memory (:func:`pmcam.files.arrays.take`)."""
         return Samples(*(store.take(getattr(self, f), rows) for f in Samples.FIELDS))
 
 

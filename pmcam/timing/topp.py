@@ -16,8 +16,8 @@ import functools
 
 import numpy as np
 
-from ..errors import RefusedError
-from ..machine import ACTUATOR_NAMES, Machine
+from pmcam.errors import RefusedError
+from pmcam.machine.model import ACTUATOR_NAMES, Machine
 
 #: What toppra gets for a limit that does not bind (it needs finite numbers).
 UNBOUNDED = 1e12

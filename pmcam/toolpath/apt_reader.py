@@ -1,4 +1,4 @@
-"""The APT CLDATA toolpath reader (spec/interfaces.md, "APT CLDATA").
+"""The APT CLDATA toolpath reader (docs/formats.md, "APT CLDATA").
 
 ``GOTO/x,y,z[,i,j,k]``, ``FEDRAT/f[,MMPM|IPM]``, ``RAPID``, ``MULTAX``, ``UNITS``, ``$$``
 comments, ``$`` continuation lines and ``FINI``; other words are skipped with one warning
@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 
-from ..errors import ToolpathError
-from ..machine import LENGTH_UNITS_M, Machine
-from .model import Toolpath, unit_scale
-from .rows import Rows, converted, stacked, usable, usable_feed
+from pmcam.errors import ToolpathError
+from pmcam.machine.model import LENGTH_UNITS_M, Machine
+from pmcam.toolpath.model import Toolpath, unit_scale
+from pmcam.toolpath.rows import Rows, converted, stacked, usable, usable_feed
 
 _FEED_UNITS_M = {"MMPM": 1e-3, "IPM": 0.0254}
 _APT_UNITS = {"MM": "mm", "INCHES": "in", "INCH": "in", "CM": "cm", "FEET": None}

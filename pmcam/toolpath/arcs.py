@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ..errors import ToolpathError
+from pmcam.errors import ToolpathError
 
 #: The largest angle one chord of an arc spans, deg, whatever the tolerance.
 ARC_MAX_STEP_DEG = 10.0

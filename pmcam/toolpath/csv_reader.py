@@ -1,4 +1,4 @@
-"""The CSV toolpath reader (spec/interfaces.md, "CSV").
+"""The CSV toolpath reader (docs/formats.md, "CSV").
 
 A header row names the columns, in any order, case-insensitive; ``#`` starts a comment
 line. Positions are scaled to the machine unit; angles (degrees in the file) become rad.
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import store
-from ..errors import ToolpathError
-from .model import Toolpath
-from .rows import MAX_MAGNITUDE, MIN_FEED, Rows, converted, stacked, unit_rows, usable, usable_feed
+from pmcam.files import arrays as store
+from pmcam.errors import ToolpathError
+from pmcam.toolpath.model import Toolpath
+from pmcam.toolpath.rows import MAX_MAGNITUDE, MIN_FEED, Rows, converted, stacked, unit_rows, usable, usable_feed
 
 _ORIENT_AXIS = ("i", "j", "k")
 _ORIENT_EULER = ("phi", "theta", "psi")
@@ -246,7 +246,7 @@ def write_csv(path, toolpath: Toolpath) -> None:
     """A toolpath as a CSV file pmcam reads back (in the unit the toolpath is held in, the
     machine's): x, y, z, the tool axis or the ZYZ angles (deg), the torsion where pinned on
     every row, the feed where given on every row, and ``motion``."""
-    from ..io import atomic_output
+    from pmcam.files.atomic import atomic_output
     columns = ["x", "y", "z"]
     data = [np.asarray(toolpath.positions)]
     if toolpath.five_axis:

@@ -1,4 +1,4 @@
-"""The ISO G-code toolpath reader (spec/interfaces.md, "G-code"), one tokenizer for the
+"""The ISO G-code toolpath reader (docs/formats.md, "G-code"), one tokenizer for the
 dialects that post five-axis work with the tool axis as a vector:
 
 - Sinumerik, ``TRAORI`` on: ``G1 X.. Y.. Z.. A3=.. B3=.. C3=.. F..`` (on a line that gives
@@ -28,14 +28,14 @@ from __future__ import annotations
 import math
 import re
 
-from ..errors import ToolpathError
-from ..machine import Machine
-from .arcs import PLANES, arc_points, offset_centre, radius_centre
-from .gcode_words import (END_M, PROGRAM, REFUSED_G, REFUSED_IDENTS, REFUSED_M, REFUSED_START, ROTARY, SKIP_G,
+from pmcam.errors import ToolpathError
+from pmcam.machine.model import Machine
+from pmcam.toolpath.arcs import PLANES, arc_points, offset_centre, radius_centre
+from pmcam.toolpath.gcode_words import (END_M, PROGRAM, REFUSED_G, REFUSED_IDENTS, REFUSED_M, REFUSED_START, ROTARY, SKIP_G,
                           SKIP_IDENTS, SKIP_LINE, SKIP_M, SKIP_WORDS, UNITS_G, LineWords, ModalState, Token, tokens,
                           word_code, word_value)
-from .model import Toolpath, unit_scale
-from .rows import Rows, converted, stacked, usable_feed
+from pmcam.toolpath.model import Toolpath, unit_scale
+from pmcam.toolpath.rows import Rows, converted, stacked, usable_feed
 
 #: G-code dialects (``--format``); "gcode" reads any of them.
 DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "iso")

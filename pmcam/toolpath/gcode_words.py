@@ -10,8 +10,8 @@ import re
 import math
 from dataclasses import dataclass, field
 
-from ..errors import ToolpathError
-from .rows import usable
+from pmcam.errors import ToolpathError
+from pmcam.toolpath.rows import usable
 
 NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)"
 TOKEN = re.compile(

@@ -7,8 +7,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..frames import zyz_to_matrix
-from ..machine import LENGTH_UNITS_M, Machine
+from pmcam.machine.frames import zyz_to_matrix
+from pmcam.machine.model import LENGTH_UNITS_M, Machine
 
 
 @dataclass(frozen=True)

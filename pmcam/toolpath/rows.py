@@ -1,4 +1,4 @@
-"""Rows parsed from a toolpath file into typed arrays, moved to :mod:`pmcam.store` a chunk
+"""Rows parsed from a toolpath file into typed arrays, moved to :mod:`pmcam.files.arrays` a chunk
 at a time (on disk for long files), and the column transforms applied a chunk at a time.
 No frames or units: values are as the file gives them."""
 
@@ -10,7 +10,7 @@ from array import array
 
 import numpy as np
 
-from .. import store
+from pmcam.files import arrays as store
 
 _DTYPES = {"d": np.float64, "b": np.int8, "q": np.int64}
 
@@ -42,7 +42,7 @@ def usable(value: float) -> str | None:
 
 class Rows:
     """Values parsed row by row into compact typed arrays, moved every chunk of rows
-    (``store.LIMITS.chunk_rows``) into :class:`pmcam.store.Builder` s, so a long file goes
+    (``store.LIMITS.chunk_rows``) into :class:`pmcam.files.arrays.Builder` s, so a long file goes
     to disk as it is read."""
 
     def __init__(self, handle, progress=None):

@@ -10,7 +10,7 @@ positions for :func:`pmcam.workspace.boundary.search`.
 Orientations are (tilt, azimuth, torsion) in degrees, the platform's R = Rz(azimuth)
 Ry(tilt) Rz(torsion - azimuth); positions (p, 3) in the machine unit, base frame. A pose
 counts as feasible with some alpha of the alpha grid satisfying every constraint of
-:mod:`pmcam.constraints`. Each kind is measured with seven flags (:data:`FLAGS`): with the
+:mod:`pmcam.machine.constraints`. Each kind is measured with seven flags (:data:`FLAGS`): with the
 adaptive centre limb and with the best fixed alpha, each in either working mode, in the rest
 configuration's and in the other; and with the peripheral limbs only (alpha ignored, so not
 split by mode). The maximal kind's set holds every other kind's orientations, so that the
@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constraints import (alpha_free_values, evaluate_constraints, machine_mode, normalised_free,
+from pmcam.machine.constraints import (alpha_free_values, evaluate_constraints, machine_mode, normalised_free,
                            worst_free_margin)
-from ..machine import Machine
-from .sampling import PERIPHERAL, axis_values
+from pmcam.machine.model import Machine
+from pmcam.workspace.pose_grid import PERIPHERAL, axis_values
 
 FLAGS = ("adaptive", "adaptive_rest_mode", "adaptive_other_mode",
          "fixed_alpha", "fixed_alpha_rest_mode", "fixed_alpha_other_mode", "peripheral_only")

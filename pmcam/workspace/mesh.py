@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io import atomic_output
-from .boundary import Lattice
+from pmcam.files.atomic import atomic_output
+from pmcam.workspace.boundary import Lattice
 
 
 def boundary_mesh(lattice: Lattice, flag: int) -> tuple[np.ndarray, np.ndarray]:

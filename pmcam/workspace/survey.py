@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..machine import Machine
-from ..parallel import mapper
-from .boundary import Lattice, search
-from .kinds import FLAGS, Kind, best_fixed_alpha, default_kinds, kind_flags
-from .sampling import axis_values
+from pmcam.machine.model import Machine
+from pmcam.batch.executors import mapper
+from pmcam.workspace.boundary import Lattice, search
+from pmcam.workspace.kinds import FLAGS, Kind, best_fixed_alpha, default_kinds, kind_flags
+from pmcam.workspace.pose_grid import axis_values
 
 
 @dataclass(frozen=True)

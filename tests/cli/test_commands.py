@@ -139,7 +139,7 @@ def test_warnings_of_apt_reach_stderr():
 
 
 def test_plan_reports_its_stages_as_they_begin(tmp_path):
-    from pmcam.plan import PlanOptions, run_plan
+    from pmcam.jobs.plan import PlanOptions, run_plan
     for name, stages, status in (("circle_6axis.csv", ["read", "resolve", "time", "log"], "planned"),
                                  ("crossing_6axis.csv", ["read", "resolve"], "refused")):
         seen = []
@@ -303,7 +303,7 @@ def test_check_progress_rises_to_the_end_through_the_search_of_the_rows(path):
     """run_check hears the reading, the resolution (with --path) and the search of the
     rows: its fractions rise to 1, through the end of the search on the settings' grid
     (the untwisted crossing: 201 rows, every one searched and refused)."""
-    from pmcam.check import READ_SHARE, CheckOptions, run_check
+    from pmcam.jobs.check import READ_SHARE, CheckOptions, run_check
     heard = []
     outcome = run_check(SAMPLES / "crossing_6axis.csv", CheckOptions(path=path), heard.append)
     assert outcome.infeasible == 201

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from pmcam.log.layout import layout_text
 from pmcam.log.scene import CIRCLE_POINTS, NEAR_END, dexterity_colour, stroke_colour
 from pmcam.log.schemas import METRICS, SCHEMAS, TOPICS
-from pmcam.machine import LENGTH_UNITS_M
+from pmcam.machine.model import LENGTH_UNITS_M
 from pmcam_cli.main import cli
 
 from conftest import SAMPLES
@@ -198,7 +198,7 @@ def test_a_cylinders_faces_are_quads_that_tile_its_side_and_caps():
     """Faces of one length (matplotlib pads unequal ones with uninitialised memory and
     projects it): the side's 12 quads and each 12-gon cap as a fan of 5 quads whose areas
     add up to the cap's."""
-    from pmcam.plots import _cylinder_mesh
+    from pmcam.report.plots import _cylinder_mesh
 
     points, faces = _cylinder_mesh({"x": 0.2, "y": 0.1, "z": 0.5})
     assert len(points) == 24 and {len(f) for f in faces} == {4} and len(faces) == 12 + 2 * 5

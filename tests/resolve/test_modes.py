@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pmcam.constraints import machine_mode
-from pmcam.rest import load_machine
+from pmcam.machine.constraints import machine_mode
+from pmcam.machine.rest import load_machine
 from pmcam_cli.main import cli
 
 from conftest import output_modes, write_file

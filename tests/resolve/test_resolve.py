@@ -4,7 +4,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pmcam.frames import wrap_angle
+from pmcam.machine.frames import wrap_angle
 from pmcam.resolve import ResolutionSettings, resolve
 from pmcam.resolve.dp import dp as _dp
 from pmcam.toolpath import Toolpath, read_toolpath
@@ -18,7 +18,7 @@ PLANNED = ["helix_5axis.csv", "raster_5axis.csv", "circle_6axis.csv", "rapids_5a
 
 @pytest.fixture(scope="module")
 def resolutions():
-    from pmcam.rest import load_machine
+    from pmcam.machine.rest import load_machine
     machine = load_machine("seed")
     return {name: resolve(machine, read_toolpath(SAMPLES / name, machine)) for name in PLANNED}
 
@@ -251,7 +251,7 @@ def test_a_torsion_sign_change_is_refused_in_the_band_and_beyond_it_for_the_mode
     """Six-axis: torsion from -45 to +45 deg at tilt 40; the rows around torsion 0 fail on
     a dexterity constraint (feasible in no mode), and the rows of positive torsion beyond
     the band are feasible only in the other working mode (det(J_a) < 0)."""
-    from pmcam.report import plan_report
+    from pmcam.report.rows import plan_report
     t = np.linspace(0, 1, 41)
     tau = np.radians(-45 + 90 * t)
     euler = np.column_stack([np.zeros_like(t), np.full_like(t, np.radians(40)), tau])
@@ -272,7 +272,7 @@ def test_a_torsion_sign_change_is_refused_in_the_band_and_beyond_it_for_the_mode
 
 
 def test_a_row_feasible_alone_but_unreached_is_labelled():
-    from pmcam.report import DISCONNECTED, row_ranges
+    from pmcam.report.rows import DISCONNECTED, row_ranges
     entries = [{"row": 5, "line": 6, "feasible": True, "violations": []},
                {"row": 6, "line": 7, "feasible": True, "violations": []},
                {"row": 9, "line": 10, "feasible": False,
@@ -378,10 +378,10 @@ def test_a_check_that_takes_an_earlier_one_where_states_repeat_equals_a_fresh_on
 def test_platform_poses_at_many_torsions_are_the_frame_chain_at_each(name, tool_tilt):
     """The batched poses (k, p, 6) against the definition, T_workpiece T_tool Rz(tau)
     T_tool_in_platform^-1, one torsion at a time, on a turned part and a tilted tool."""
-    from pmcam.frames import poses_to_transforms, transforms_to_poses
-    from pmcam.rest import load_machine
+    from pmcam.machine.frames import poses_to_transforms, transforms_to_poses
+    from pmcam.machine.rest import load_machine
     from pmcam.resolve import PathPoses
-    from pmcam.placement import placement_transform
+    from pmcam.placement.frame import placement_transform
     machine = load_machine("seed").with_workpiece(placement_transform([0.1, -0.05, 0.2, 33.0, 10.0, -5.0],
                                                                       np.zeros(3), 30.0))
     mount = np.eye(4)

@@ -28,7 +28,7 @@ def test_the_band_is_thinner_than_the_coarse_grid_and_the_finer_grid_plans_it(se
     default) it plans, and the timed plan passes every constraint at every output sample
     (forward kinematics of the executed actuator values)."""
     from pmcam.log.writer import sample_poses
-    from pmcam.constraints import evaluate_constraints
+    from pmcam.machine.constraints import evaluate_constraints
     from pmcam.timing import time_plan
     tp = spiral(52.55)
     coarse = resolve(seed, tp, ResolutionSettings(finest_step_deg=5.0), compare=False)
@@ -46,7 +46,7 @@ def test_a_closed_passage_is_refused_naming_the_rows_and_the_finest_step(seed):
     """At tilt 52.7 the band of the rest's working mode closes: refused on the finest grid,
     naming the rows that only the other mode holds, in seconds."""
     import time
-    from pmcam.report import plan_report, refusal_reason
+    from pmcam.report.rows import plan_report, refusal_reason
     tp = spiral(52.7)
     start = time.perf_counter()
     r = resolve(seed, tp)
@@ -176,8 +176,8 @@ def test_a_band_of_the_torsion_limit_beyond_the_coarse_arc_is_found_on_the_finer
     neighbour: the coarse arc's end). The finer grids reach it only through the cells they
     add beyond the coarse arc's ends; without them (pad 0) the path is refused, and the
     refusal names every row as feasible alone but reached by no continuous choice."""
-    from pmcam.check import CheckOptions, run_check
-    from pmcam.inputs import InputOptions
+    from pmcam.jobs.check import CheckOptions, run_check
+    from pmcam.jobs.inputs import InputOptions
     import pmcam.resolve.passage as passage
     monkeypatch.setattr(passage, "PAD", pad)
     (tmp_path / "edge.csv").write_text(EDGE_ROWS)

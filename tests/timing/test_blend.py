@@ -4,8 +4,8 @@ gentle corners within the tolerances without stopping and stop at sharp ones."""
 import numpy as np
 import pytest
 
-from pmcam.frames import poses_to_transforms
-from pmcam.kinematics import forward_kinematics
+from pmcam.machine.frames import poses_to_transforms
+from pmcam.machine.kinematics import forward_kinematics
 from pmcam.resolve import resolve
 from pmcam.timing import TimingSettings, time_plan
 from pmcam.timing.blend import CORNER_DEG, corner_rows, polyline_deviation
@@ -204,7 +204,7 @@ def test_a_blend_whose_timed_samples_stray_is_halved_and_timed_again(tmp_path, s
 def test_blends_walked_in_chunks_are_the_blends_walked_whole(tmp_path, seed):
     """Corner rows, blend windows and every output sample are the same with every array
     on disk and walked seven rows at a time."""
-    from pmcam import store
+    from pmcam.files import arrays as store
     whole = planned(tmp_path, seed, [30.0, 180.0, 30.0])[2]
     with store.limits(memory_rows=0, chunk_rows=7):
         chunked = planned(tmp_path, seed, [30.0, 180.0, 30.0])[2]

@@ -4,10 +4,10 @@ its window, and the fast way through a stretch that takes it."""
 import numpy as np
 import pytest
 
-from pmcam.rest import load_machine
+from pmcam.machine.rest import load_machine
 from pmcam.timing import TimingSettings
 from pmcam.timing.filtered import Profile, filtered, filtered_samples, smallest_window
-from pmcam.timing.stretch import _Stretch, time_stretch
+from pmcam.timing.path_timing import _Stretch, time_stretch
 
 
 def _trapezoid(length=1.0, v=2.0, a=10.0, k=401):
@@ -72,7 +72,7 @@ def test_the_smallest_window_is_the_largest_jump_over_the_jerk(v, expected):
 
 def _line(machine, k=200, length=0.1):
     """A straight stretch in joint space through the machine's rest, on k gridpoints."""
-    from pmcam.rest import rest_actuators
+    from pmcam.machine.rest import rest_actuators
     q0 = rest_actuators(machine)
     direction = np.array([1.0, -0.5, 0.3, 0.8, -0.2, 0.4, 0.6])
     s = np.linspace(0.0, length, k)

@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from pmcam.constraints import evaluate_constraints
-from pmcam.dexterity import dexterity_indices
-from pmcam.frames import poses_to_transforms, wrap_angle
+from pmcam.machine.constraints import evaluate_constraints
+from pmcam.machine.dexterity import dexterity_indices
+from pmcam.machine.frames import poses_to_transforms, wrap_angle
 from pmcam.log.writer import sample_poses
-from pmcam.report import plan_report, refusal_reason, timing_report
+from pmcam.report.rows import plan_report, refusal_reason, timing_report
 from pmcam.resolve import ResolutionSettings, resolve
 from pmcam.timing import TimingSettings, time_plan
 from pmcam.toolpath import read_toolpath

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from pmcam.kinematics import inverse_kinematics
+from pmcam.machine.kinematics import inverse_kinematics
 from pmcam.resolve import resolve
 from pmcam.timing import TimingSettings, check_move, time_plan
 from pmcam.toolpath import read_toolpath
@@ -14,7 +14,7 @@ TIMED = ["helix_5axis.csv", "circle_6axis.csv", "crossing_5axis.csv", "raster_5a
 
 @pytest.fixture(scope="module")
 def plans():
-    from pmcam.rest import load_machine
+    from pmcam.machine.rest import load_machine
     machine = load_machine("seed")
     out = {}
     for name in TIMED:
@@ -112,7 +112,7 @@ def test_a_path_needing_the_other_mode_is_refused_before_any_move(seed):
     working mode (positive torsion), which no positioning move from rest can reach: the
     resolution refuses it naming the rows and the reason, and nothing is timed."""
     from pmcam.errors import RefusedError
-    from pmcam.report import plan_report, refusal_reason
+    from pmcam.report.rows import plan_report, refusal_reason
     tp = read_toolpath(SAMPLES / "untwisted_rapid_5axis.csv", seed)
     res = resolve(seed, tp, compare=False)
     assert not res.ok
@@ -219,7 +219,7 @@ def test_a_profile_far_slower_than_its_optimum_is_refused_before_it_is_sampled()
     """A jerk program that degenerates (here a gridpoint where s_dot falls to zero inside
     the path) would take hours and ask for billions of samples: it raises before any
     sample is made, and time_path turns that into a refusal naming the rows."""
-    from pmcam.timing.sampling import Degenerate as _Degenerate, profile_samples as _profile_samples
+    from pmcam.timing.profile_samples import Degenerate as _Degenerate, profile_samples as _profile_samples
     s0 = np.linspace(0.0, 1.0, 11)
     x = np.ones(11)
     x[[0, -1]] = 0.0
@@ -251,7 +251,7 @@ def test_an_ompl_move_goes_around_what_the_straight_move_crosses(seed):
     """From tilt 40 at azimuth 0 to azimuth 180 (torsion -45 both): the straight joint-space
     move passes a passive-joint limit; OMPL's move goes around, and every output sample,
     by forward kinematics, keeps every constraint and the working mode."""
-    from pmcam.constraints import evaluate_constraints
+    from pmcam.machine.constraints import evaluate_constraints
     from pmcam.timing.positioning import ompl_move
 
     def pose(azimuth):
@@ -279,8 +279,8 @@ def test_ompl_searches_where_the_straight_configuration_edge_fails(seed):
     214 deg. Between two angles near its ends the straight edge in configuration space
     turns alpha the short way, across the infeasible gap: RRT-Connect then searches, and
     its path turns alpha the long way round, every state on it (MOTION_STEP_R apart) valid."""
-    from pmcam.constraints import evaluate_constraints
-    from pmcam.timing.planner import _Space, configuration, plan_configurations, poses_of
+    from pmcam.machine.constraints import evaluate_constraints
+    from pmcam.timing.ompl_moves import _Space, configuration, plan_configurations, poses_of
     pose = np.array([0.0, 0.0, 2.0, 0.0, np.radians(40.0), np.radians(-45.0)])
     alphas = np.radians(np.arange(-180.0, 180.0, 1.0))
     feasible = evaluate_constraints(seed, pose[None], alphas).feasible[0]
@@ -307,8 +307,8 @@ def test_a_positioning_move_into_the_other_working_mode_is_refused_naming_what_w
     import importlib
     from pmcam.errors import RefusedError
     from pmcam.resolve import ResolutionSettings
-    from pmcam.rest import rest_actuators
-    monkeypatch.setattr(importlib.import_module("pmcam.timing.planner"), "PLAN_CHECKS", 100)
+    from pmcam.machine.rest import rest_actuators
+    monkeypatch.setattr(importlib.import_module("pmcam.timing.ompl_moves"), "PLAN_CHECKS", 100)
     positioning = importlib.import_module("pmcam.timing.positioning").positioning
     target = np.array(seed.rest_pose, dtype=float)
     target[5] = np.radians(45.0 - 84.0)

@@ -152,7 +152,7 @@ def test_reading_a_large_file_stays_small(tmp_path, seed):
 def test_a_file_read_to_disk_costs_the_same_memory_at_any_length(tmp_path, seed):
     """Past the in-memory limit the rows go to disk a chunk at a time: reading four
     times the rows allocates no more (about 0.5 MB here, for 25,000 or 100,000 rows)."""
-    from pmcam import store
+    from pmcam.files import arrays as store
     with store.limits(memory_rows=1000):
         short, long = (_traced_read(tmp_path, seed, n) for n in (25_000, 100_000))
     assert long < 2 * 2 ** 20 and long < 1.2 * short
@@ -163,8 +163,8 @@ def test_csv_blocks_read_as_rows_do(tmp_path, monkeypatch):
     the toolpath equals the one read line by line, with comments, a motion column, mixed
     spacing and blocks that straddle the store's chunks, and a bad value in the middle of
     a block is still named by line and column."""
-    from pmcam import store
-    from pmcam.rest import load_machine
+    from pmcam.files import arrays as store
+    from pmcam.machine.rest import load_machine
     import pmcam.toolpath.csv_reader as csv_reader
     machine = load_machine("seed")
     lines = ["# a comment", "X, y ,Z,i,j,k,feed,motion"]

@@ -1,0 +1,43 @@
+"""A job's inputs: the machine, loaded for use with the work offset applied, and the
+toolpath read in the given unit. Shared by ``plan``, ``check`` and ``batch``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pmcam.machine.model import Machine
+from pmcam.machine.rest import load_machine
+from pmcam.toolpath import Toolpath, beyond_reach, read_toolpath
+
+
+@dataclass(frozen=True)
+class InputOptions:
+    machine: str = "seed"                      # a machine file or a bundled machine's name
+    work_offset: tuple | None = None           # workpiece origin X, Y, Z in the base frame, machine unit
+    units: str | None = None                   # the toolpath's length unit (None: the machine's)
+    retract: float | None = None               # the tool's back-off to reconfigure (None: the machine file's)
+    fmt: str = "auto"                          # the toolpath's format (pmcam.toolpath.FORMATS)
+    tool_axis: tuple | None = None             # three-axis G-code's fixed tool axis (None: +z)
+    tolerance: float = 1e-3                    # G-code arcs' chord error, machine unit
+
+    def load(self, toolpath_path, progress=None) -> tuple[Machine, Toolpath]:
+        """The machine and the toolpath, or an :class:`pmcam.errors.InputError` (a
+        :class:`pmcam.errors.RefusedError` where rows lie far beyond the machine's reach).
+        ``progress(fraction)`` hears the reading."""
+        machine = load_machine(self.machine)
+        if self.work_offset is not None:
+            machine = machine.with_work_offset(self.work_offset)
+        if self.retract is not None:
+            machine = machine.with_retract(self.retract)
+        toolpath = read_toolpath(toolpath_path, machine, self.units, progress, self.fmt,
+                                 self.tool_axis or (0.0, 0.0, 1.0), self.tolerance)
+        far = beyond_reach(machine, toolpath)
+        if far is not None:
+            raise far
+        return machine, toolpath
+
+    def record(self) -> dict:
+        """The options as the log's settings record keeps them."""
+        return {"machine": self.machine, "work_offset": None if self.work_offset is None else list(self.work_offset),
+                "units": self.units, "retract": self.retract, "format": self.fmt,
+                "tool_axis": None if self.tool_axis is None else list(self.tool_axis)}
