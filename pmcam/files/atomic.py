@@ -16,12 +16,22 @@ import numpy as np
 from pmcam.files import arrays as store
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it, so set back at once)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_output(path: str | os.PathLike, mode: str = "w"):
-    """Open a temporary file beside ``path``; rename it to ``path`` only on success."""
+    """Open a temporary file beside ``path``; rename it to ``path`` only on success. The file
+    gets the mode an ordinary ``open`` would give it (0666 less the umask), not the private
+    0600 of a temporary file: a log written by a CAM server is read by whoever replays it."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent or ".")
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode) as handle:
             yield handle
         os.replace(tmp, path)

@@ -20,6 +20,10 @@ from pmcam.toolpath import Toolpath
 
 
 def _num(value, digits=6):
+    """A finite number rounded, else None (JSON has no NaN): a verdict with no value, such
+    as a refused reconfiguration's, has None."""
+    if value is None:
+        return None
     value = float(value)
     return round(value, digits) if math.isfinite(value) else None
 

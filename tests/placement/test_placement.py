@@ -467,3 +467,19 @@ def test_the_orientation_limit_is_the_bound_at_its_turn_and_no_random_turn_passe
     at_turn, q = orientation_limit(machine, toolpath, bounds=fixed)
     assert q[3] == 40.0 and at_turn == bound.allowed(rotation_z(40.0)).mean() < 1.0
     assert orientation_limit(machine, toolpath, bounds=fixed, torsion_step_deg=1.25)[0] >= at_turn
+
+
+def test_a_refused_reconfigurations_verdict_without_value_reports_as_null():
+    """A row a setup leaves out because its reconfiguration is refused has a violation with
+    no value or limit; the report gives them as null (it raised TypeError, exit 3, after a
+    whole search)."""
+    from pmcam.report.rows import row_entry
+    from pmcam.resolve.results import RowReport
+    toolpath = read_toolpath(SAMPLES / "helix_5axis.csv", load_machine("seed"))
+    verdict = RowReport(row=3, feasible=True, alpha=0.1, tau=-0.5, kappa_v=0.2, kappa_w=0.3,
+                        violations=[{"constraint": "reconfiguration: no move joins the branches",
+                                     "value": None, "limit": None}])
+    entry = row_entry(toolpath, verdict)
+    assert entry["violations"] == [{"constraint": "reconfiguration: no move joins the branches",
+                                    "value": None, "limit": None}]
+    assert (entry["row"], entry["line"]) == (4, int(toolpath.lines[3]))
