@@ -75,10 +75,20 @@ def _parse_start_time(ctx, param, value):
 
 
 def format_options(f):
-    """The toolpath's format and the fixed tool axis of three-axis G-code."""
+    """The toolpath's format, the fixed tool axis of three-axis G-code, the machine a program
+    with rotary angles was posted for, and how arcs give their centres."""
     from pmcam.toolpath import FORMATS
+    from pmcam.toolpath.gcode import ARC_CENTRES, PRESETS
     f = click.option("--format", "fmt", type=click.Choice(FORMATS), default="auto", show_default=True,
                      help="Toolpath format (auto: by content; gcode: any G-code dialect).")(f)
+    f = click.option("--source-kinematics", metavar="KIND|FILE", default=None,
+                     help="The five-axis machine a G-code program with rotary angles (A, B, C) was posted for, "
+                          "which turns them into tool axes: " + ", ".join(PRESETS) + "; or a TOML file of "
+                          "one's own (axes in chain order, directions, signs, TCP words).")(f)
+    f = click.option("--arc-centres", type=click.Choice(ARC_CENTRES), default="auto", show_default=True,
+                     help="G-code arcs' I, J, K where the file does not say (G90.1, G91.1): offsets from the "
+                          "start (incremental) or the centre's coordinates (absolute); auto reads them as "
+                          "offsets and refuses, naming this option, arcs that close only as coordinates.")(f)
     nonzero = numbers("I,J,K", lambda v: sum(x * x for x in v) >= 1e-24, "not all 0")
     return click.option("--tool-axis", callback=nonzero, metavar="I,J,K",
                         help="Tool axis of three-axis G-code, workpiece frame (default 0,0,1).")(f)
@@ -145,7 +155,8 @@ def inputs_from(kw: dict):
     axis = kw.pop("tool_axis")
     return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"),
                         retract=kw.pop("retract", None), fmt=kw.pop("fmt"),
-                        tool_axis=None if axis is None else tuple(axis))
+                        tool_axis=None if axis is None else tuple(axis),
+                        source_kinematics=kw.pop("source_kinematics"), arc_centres=kw.pop("arc_centres"))
 
 
 def resolution_from(kw: dict):

@@ -87,7 +87,7 @@ def command(ctx, toolpath, json_path, map_path, setpoints, output, plot_path, la
         log_dir = Path(output).parent if output else Path(".")
         target = log_dir / f"{Path(toolpath).stem}-setup.toml"
         i = options.inputs
-        placed = place_and_write(i.machine, toolpath, target, units=i.units, fmt=i.fmt, tool_axis=i.tool_axis,
+        placed = place_and_write(i.machine, toolpath, target, units=i.units, fmt=i.fmt, gcode=i.gcode(),
                                  evaluations=setup_evaluations, jobs=0)
         q = placed.q
         click.echo(f"setup: {int(placed.feasible.sum())} of {len(placed.feasible)} cut rows feasible with the toolpath "

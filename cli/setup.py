@@ -75,7 +75,7 @@ def _within_the_machines(machine, centre_x, centre_y, centre_z, yaw, tilt_max) -
 @click.option("--scheduler", metavar="ADDRESS", help="Run on an existing Dask distributed cluster.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the result as JSON.")
 @click.pass_context
-def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre_x, centre_y, centre_z, yaw,
+def command(ctx, toolpath, machine, units, fmt, tool_axis, source_kinematics, arc_centres, output, count, centre_x, centre_y, centre_z, yaw,
             tilt_max, seed, evaluations, seconds, sample, jobs, scheduler, json_path):
     """Find where to place the workpiece: the toolpath's centre (x, y, z), a rotation about the
     base z axis and a tilt of the part, within the machine file's [setup] bounds, so that every
@@ -86,6 +86,7 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
     plan will make (the others go to the next setup); in its toolpath every run of rows is
     entered and left backed off the machine's retract along the tool axis."""
     from pmcam.files.atomic import write_json
+    from pmcam.jobs.inputs import InputOptions
     from pmcam.machine.rest import load_machine
     from pmcam.placement.frame import Bounds
     from pmcam.placement.setups import find_setups
@@ -93,7 +94,9 @@ def command(ctx, toolpath, machine, units, fmt, tool_axis, output, count, centre
 
     from .progress import progress_bar
     m = load_machine(machine)
-    path = read_toolpath(toolpath, m, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
+    reading = InputOptions(machine, units=units, fmt=fmt, tool_axis=tool_axis, source_kinematics=source_kinematics,
+                           arc_centres=arc_centres)
+    path = read_toolpath(toolpath, m, units, None, fmt, gcode=reading.gcode())
     _within_the_machines(m, centre_x, centre_y, centre_z, yaw, tilt_max)
     bounds = Bounds.of(m, centre_x, centre_y, centre_z, yaw, tilt_max)
     stem = Path(output) if output else Path(Path(toolpath).stem + "-setup.toml")

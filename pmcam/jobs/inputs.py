@@ -19,6 +19,15 @@ class InputOptions:
     fmt: str = "auto"                          # the toolpath's format (pmcam.toolpath.FORMATS)
     tool_axis: tuple | None = None             # three-axis G-code's fixed tool axis (None: +z)
     tolerance: float = 1e-3                    # G-code arcs' chord error, machine unit
+    source_kinematics: str | None = None       # the five-axis machine a G-code program was posted for
+    arc_centres: str = "auto"                  # G-code arcs' I J K where the file does not say
+
+    def gcode(self):
+        """The G-code reader's options (:class:`pmcam.toolpath.gcode.GcodeOptions`)."""
+        from pmcam.toolpath.gcode import GcodeOptions, load_source_kinematics
+        kinematics = load_source_kinematics(self.source_kinematics) if self.source_kinematics else None
+        return GcodeOptions(self.tool_axis or (0.0, 0.0, 1.0), self.tolerance, kinematics=kinematics,
+                            arc_centres=self.arc_centres)
 
     def load(self, toolpath_path, progress=None) -> tuple[Machine, Toolpath]:
         """The machine and the toolpath, or an :class:`pmcam.errors.InputError` (a
@@ -29,8 +38,7 @@ class InputOptions:
             machine = machine.with_work_offset(self.work_offset)
         if self.retract is not None:
             machine = machine.with_retract(self.retract)
-        toolpath = read_toolpath(toolpath_path, machine, self.units, progress, self.fmt,
-                                 self.tool_axis or (0.0, 0.0, 1.0), self.tolerance)
+        toolpath = read_toolpath(toolpath_path, machine, self.units, progress, self.fmt, gcode=self.gcode())
         far = beyond_reach(machine, toolpath)
         if far is not None:
             raise far
@@ -40,4 +48,7 @@ class InputOptions:
         """The options as the log's settings record keeps them."""
         return {"machine": self.machine, "work_offset": None if self.work_offset is None else list(self.work_offset),
                 "units": self.units, "retract": self.retract, "format": self.fmt,
-                "tool_axis": None if self.tool_axis is None else list(self.tool_axis)}
+                "tool_axis": None if self.tool_axis is None else list(self.tool_axis),
+                # (the G-code reader's own options, where given: a log without them is as before)
+                **({"source_kinematics": self.source_kinematics} if self.source_kinematics else {}),
+                **({"arc_centres": self.arc_centres} if self.arc_centres != "auto" else {})}

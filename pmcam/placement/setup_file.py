@@ -46,14 +46,15 @@ def write_setup_file(target, machine: str, name: str, placement: Placement, note
         handle.write(setup_file(machine_reference(machine), name, placement, note))
 
 
-def place_and_write(machine_ref: str, toolpath_path, target, *, units=None, fmt: str = "auto", tool_axis=None,
+def place_and_write(machine_ref: str, toolpath_path, target, *, units=None, fmt: str = "auto", gcode=None,
                     **search) -> Placement:
     """The best single placement for a toolpath file, written as a machine file at ``target``
-    that inherits from ``machine_ref`` (``pmcam plan --setup auto``)."""
+    that inherits from ``machine_ref`` (``pmcam plan --setup auto``); ``gcode``: the G-code
+    reader's options (:class:`pmcam.toolpath.gcode.GcodeOptions`)."""
     from pmcam.machine.rest import load_machine
     from pmcam.toolpath import read_toolpath
     machine = load_machine(machine_ref)
-    toolpath = read_toolpath(toolpath_path, machine, units, None, fmt, tool_axis or (0.0, 0.0, 1.0))
+    toolpath = read_toolpath(toolpath_path, machine, units, None, fmt, gcode=gcode)
     placement = find_placement(machine, toolpath, **search)
     write_setup_file(target, machine_ref, f"{machine.name}-{Path(toolpath_path).stem}-setup", placement,
                      f"{Path(toolpath_path).name}, for pmcam plan --setup auto")

@@ -3,7 +3,7 @@ G-code.
 
 Formats are those of docs/formats.md, one reader module each
 (:mod:`~pmcam.toolpath.csv_reader`, :mod:`~pmcam.toolpath.apt_reader`,
-:mod:`~pmcam.toolpath.gcode_reader`). A
+:mod:`~pmcam.toolpath.gcode.reader`). A
 :class:`Toolpath` holds n rows:
 
 - ``positions`` : (n, 3) TCP in the workpiece frame, machine length unit.
@@ -37,7 +37,7 @@ from pmcam.errors import RefusedError, ToolpathError
 from pmcam.machine.model import LENGTH_UNITS_M, Machine
 from pmcam.toolpath.apt_reader import read_apt
 from pmcam.toolpath.csv_reader import read_csv, write_csv
-from pmcam.toolpath.gcode_reader import DIALECTS, read_gcode
+from pmcam.toolpath.gcode import DIALECTS, GcodeOptions, read_gcode
 from pmcam.toolpath.model import Toolpath, unit_scale
 from pmcam.toolpath.rows import Rows
 
@@ -99,11 +99,13 @@ def detect_format(first: str | None) -> str:
 
 
 def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None = None,
-                  progress=None, fmt: str = "auto", tool_axis=(0.0, 0.0, 1.0), tolerance: float = 1e-3) -> Toolpath:
+                  progress=None, fmt: str = "auto", tool_axis=(0.0, 0.0, 1.0), tolerance: float = 1e-3,
+                  gcode: GcodeOptions | None = None) -> Toolpath:
     """Read a CSV, APT CLDATA or G-code toolpath (``fmt`` one of FORMATS; "auto" chooses
     by content, :func:`detect_format`) in ``units`` (default: the machine's unit).
     G-code only: ``tool_axis`` (3,) is the fixed axis of three-axis code and arcs become
-    chords within ``tolerance`` (machine unit). ``progress(fraction)`` hears how much of
+    chords within ``tolerance`` (machine unit); ``gcode`` gives the rest of the G-code
+    reader's options (the source kinematics, arc centres), overriding those two. ``progress(fraction)`` hears how much of
     the file has been read, a chunk of rows at a time."""
     path = Path(path)
     if units is not None and units not in LENGTH_UNITS_M:
@@ -123,7 +125,8 @@ def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None =
             if fmt == "apt":
                 return read_apt(handle, str(path), machine, units, rows)
             if fmt in DIALECTS:
-                return read_gcode(handle, str(path), machine, units, rows, fmt, tool_axis, tolerance)
+                options = gcode or GcodeOptions(tuple(tool_axis), tolerance)
+                return read_gcode(handle, str(path), machine, units, rows, fmt, options)
             return read_csv(handle, str(path), unit_scale(units, machine), rows)
         except UnicodeDecodeError:
             raise _not_utf8(path) from None

@@ -8,7 +8,7 @@ import pytest
 
 from pmcam.errors import ToolpathError
 from pmcam.toolpath import detect_format, read_toolpath
-from pmcam.toolpath.arcs import arc_points
+from pmcam.toolpath.gcode.arcs import arc_points
 
 from conftest import SAMPLES, write_file
 
@@ -48,8 +48,8 @@ def test_a_tool_vector_of_another_dialect_is_refused_under_a_named_format(seed):
 
 def test_skipped_words_are_counted_in_one_warning(seed):
     tp = read_toolpath(SAMPLES / "rapids_5axis_heidenhain.h", seed)
-    assert tp.warnings == (f"{SAMPLES / 'rapids_5axis_heidenhain.h'}: skipped 5 word(s) that are no moves along "
-                           "the toolpath (BLK FORM x2, FUNCTION TCPM, M5, TOOL CALL)",)
+    assert tp.warnings == (f"{SAMPLES / 'rapids_5axis_heidenhain.h'}: skipped 4 word(s) that are no moves along "
+                           "the toolpath (BLK FORM x2, M5, TOOL CALL)",)
 
 
 def _on_circle(points, centre, radius):
@@ -110,10 +110,19 @@ def test_modal_words_units_comments_and_a_rapid_before_the_position_is_known(tmp
 
 
 def test_a_return_to_reference_is_no_row_and_is_counted(tmp_path, seed):
-    path = write_file(tmp_path, "G21 G90\nG0 X0 Y0 Z2\nG28 G91 Z0\nG90 G1 X0.1 F20\nG53 G0 Z0\n", "ref.nc")
+    """G28 G91 Z0, the posts' preamble: its Z0 is no position (and G91 stays on until G90);
+    the axes it sends home are unknown until the program sets them again."""
+    path = write_file(tmp_path, "G21 G90\nG0 X0 Y0 Z2\nG28 G91 Z0\nG90 G0 Z2\nG1 X0.1 F20\nG53 G0 Z0\n", "ref.nc")
     tp = read_toolpath(path, seed)
-    np.testing.assert_allclose(tp.positions, [[0.0, 0.0, 2.0], [0.1, 0.0, 2.0]])
+    np.testing.assert_allclose(tp.positions, [[0.0, 0.0, 2.0], [0.0, 0.0, 2.0], [0.1, 0.0, 2.0]])
+    assert list(tp.rapid) == [True, True, False]
     assert tp.warnings == (f"{path}: skipped 2 word(s) that are no moves along the toolpath (G28, G53)",)
+
+
+def test_after_a_return_to_reference_a_cut_before_z_is_set_again_is_refused(tmp_path, seed):
+    path = write_file(tmp_path, "G21 G90\nG0 X0 Y0 Z2\nG28 G91 Z0\nG90 G1 X0.1 F20\n", "ref.nc")
+    with pytest.raises(ToolpathError, match=":4:1: a cutting move before the Z position is known"):
+        read_toolpath(path, seed)
 
 
 def test_three_axis_code_takes_the_given_tool_axis(tmp_path, seed):
@@ -123,13 +132,14 @@ def test_three_axis_code_takes_the_given_tool_axis(tmp_path, seed):
 
 
 @pytest.mark.parametrize("text, where, message", [
-    ("G0 X0 Y0 Z0\nG81 X1 Y1 Z-1 R1\n", ":2:1: ", "G81 (a canned cycle) is not understood by pmcam"),
-    ("G0 X0 Y0 Z0\nG1 X#1\n", ":2:5: ", "a macro variable (#) is not understood by pmcam's G-code reader"),
-    ("G0 X0 Y0 Z0\nM98 P1000\n", ":2:1: ", "M98 (a subprogram call) is not understood by pmcam"),
+    ("G0 X0 Y0 Z0\nG84 X1 Y1 Z-1 R1\n", ":2:1: ", "G84 (a tapping cycle) is not understood by pmcam"),
+    ("G0 X0 Y0 Z0\nG1 X#<depth>\n", ":2:5: ", "the parameter #<depth> is read before it is set"),
+    ("G0 X0 Y0 Z0\nM98 P1000\n", ":2:1: ", "O1000 is called but not defined in this file (a call of another file "
+     "is not understood by pmcam)"),
     ("G0 X0 Y0 Z0\nL10\n", ":2:1: ", "L10 (a subprogram call) is not understood by pmcam"),
-    ("G0 X0 Y0 Z0\nR1=5\n", ":2:1: ", "R1=5 (a variable or an address pmcam does not know) is not understood by pmcam"),
-    ("G0 X0 Y0 Z0\nG1 X1 A30\n", ":2:7: ", "A30 is a rotary-axis position, which needs the machine's kinematics: "
-     "post the tool axis as a vector (A3= B3= C3=, LN .. TX TY TZ, or G43.5 with I J K)"),
+    ("G0 X0 Y0 Z0\nFOO=5\n", ":2:1: ", "FOO=5 (a variable or an address pmcam does not know) is not understood by pmcam"),
+    ("G0 X0 Y0 Z0\nG1 X1 A30\n", ":2:7: ", "A30 is a rotary-axis angle: give --source-kinematics (the five-axis "
+     "machine the program was posted for) to turn it into a tool axis"),
     ("G0 X0 Y0 Z0\nG41 D1 G1 X1\n", ":2:1: ", "G41 (cutter radius compensation) is not understood by pmcam"),
     ("G0 X0 Y0 Z0 (open\n", ":1:13: ", "a comment '(' is not closed on its line"),
     ("G0 X0 Y0 Z0\nG1 X1 A3=1\n", ":2:7: ", "A3= (a tool vector) needs TRAORI on"),
@@ -143,10 +153,10 @@ def test_three_axis_code_takes_the_given_tool_axis(tmp_path, seed):
     ("G0 X0 Y0 Z0\nG1 X1e308\n", ":2:6: ", "E308 is not understood by pmcam"),
     ("G0 X0 Y0 Z0\nG1 X2000000000\n", ":2:4: ", "X2000000000 is too large for a toolpath (magnitude over 1e+09)"),
     ("G21\nG0 X0 Y0 Z0\nG20\n", ":3:1: ", "the unit changes from mm to in after moves: one unit per file"),
-    ("G0 X0 Y0 Z0\nG93 G1 X1 F2\n", ":2:1: ", "G93 (inverse-time feed) is not understood by pmcam"),
-    ("G0 X0 Y0 Z0\nCYCLE800(1,\"T\",0)\n", ":2:1: ", "CYCLE800 (a cycle) is not understood by pmcam"),
-    ("0 BEGIN PGM P MM\n1 L X+0 Y+0 Z+0 FMAX\n2 CYCL DEF 200\n", ":3:3: ",
-     "CYCL (a Heidenhain cycle) is not understood by pmcam"),
+    ("G0 X0 Y0 Z0\nG93 G1 X1\n", ":2:1: ", "under G93 (inverse time) every G1, G2 and G3 move needs its F"),
+    ("G0 X0 Y0 Z0\nCYCLE61(1,2)\n", ":2:1: ", "CYCLE61 (a cycle) is not understood by pmcam"),
+    ("0 BEGIN PGM P MM\n1 L X+0 Y+0 Z+0 FMAX\n2 CYCL DEF 251 RECTANGULAR POCKET\n", ":3:3: ",
+     "CYCL DEF 251 (a cycle pmcam does not expand) is not understood by pmcam"),
     ("0 BEGIN PGM P MM\n1 L X+0 Y+0 Z+0 RL F100\n", ":2:17: ", "RL (cutter radius compensation) is not understood by pmcam"),
     ("0 BEGIN PGM P MM\n1 L X+0 Y+0 Z+0 TX+1\n", ":2:17: ", "TX (a tool vector) goes with LN, not L"),
     ("G0 X0 Y0 Z0\nG1 X1 @\n", ":2:7: ", "the character '@' is not understood by pmcam's G-code reader"),

@@ -1,4 +1,4 @@
-"""The words of ISO G-code as pmcam's reader (:mod:`pmcam.toolpath.gcode_reader`)
+"""The words of ISO G-code as pmcam's reader (:mod:`pmcam.toolpath.gcode.reader`)
 takes them: the tokenizer of one line, and the tables of the words it understands,
 skips (they are no moves along the toolpath) and refuses (cycles, macros, subprograms,
 variables, cutter compensation, rotary-axis positions), for every dialect; and the
@@ -22,44 +22,55 @@ TOKEN = re.compile(
 BLOCK_NUMBER = re.compile(r"\s*\d+(?=\s|$)")
 #: Whole lines that do not move the machine (Heidenhain tool calls, blank forms, TCPM
 #: switches, structure items), and the program's first and last line.
-SKIP_LINE = re.compile(r"\s*(?:\d+\s+)?(?P<what>TOOL\s+CALL|TOOL\s+DEF|BLK\s+FORM|FUNCTION\s+TCPM|"
-                        r"FUNCTION\s+RESET\s+TCPM|\*)", re.IGNORECASE)
+SKIP_LINE = re.compile(r"\s*(?:\d+\s+)?(?P<what>TOOL\s+CALL|TOOL\s+DEF|BLK\s+FORM|\*)", re.IGNORECASE)
 #: Heidenhain blocks refused whole (their arguments are no G-code words).
-REFUSED_START = re.compile(r"\s*(?:\d+\s+)?(?P<word>FN|CYCL|LBL|CALL|PLANE)\b", re.IGNORECASE)
+REFUSED_START = re.compile(r"\s*(?:\d+\s+)?(?P<word>FN|LBL|CALL)\b", re.IGNORECASE)
 PROGRAM = re.compile(r"\s*(?:\d+\s+)?(?P<end>BEGIN|END)\s+PGM\b(?:\s+\S+)?(?:\s+(?P<unit>MM|INCH)\b)?",
                       re.IGNORECASE)
 
-SKIP_G = {"4", "40", "43", "49", "54", "55", "56", "57", "58", "59", "54.1", "61", "61.1", "64", "641", "642",
-           "643", "644", "80", "98", "99", "17.1", "5.1", "8", "9", "60", "601", "602", "28", "30", "53",
-           "500", "153", "15", "69", "50.1", "13.1", "40.1", "43.4", "15.1"}
+SKIP_G = {"4", "40", "43", "54", "55", "56", "57", "58", "59", "54.1", "61", "61.1", "64", "641", "642",
+           "643", "644", "17.1", "5.1", "8", "9", "60", "601", "602", "500", "153", "15", "50.1", "13.1", "40.1",
+           "15.1", "53.1", "49.1", "5.2", "10.6", "111", "112"}
+#: G words whose axis words are no position of the toolpath (returns, machine coordinates)
+REFERENCE_G = {"28", "30", "53", "28.1", "30.1"}
+#: drilling cycles the reader expands, and the modes of their retract
+CYCLE_G = {"73", "81", "82", "83"}
 END_M = {"2", "30"}
 SKIP_M = {"0", "1", "3", "4", "5", "6", "7", "8", "9", "10", "11", "12", "13", "17", "18", "19", "126",
-           "127", "128", "129", "140", "141", "144", "145", "148", "149"}
+           "127", "140", "141", "144", "145", "148", "149", "116", "117", "118", "136", "137"}
+#: Heidenhain M words whose block positions are machine coordinates (no row)
+REFERENCE_M = {"91", "92"}
 SKIP_WORDS = set("STDH")             # spindle speed, tool, tool offsets
 SKIP_IDENTS = {"ORIWKS", "ORIMKS", "ORIVECT", "ORIAXES", "ORICONO", "ORIPLANE", "SOFT", "BRISK", "FFWON",
-                "FFWOF", "CFTCP", "CFC", "CFIN", "COMPOF", "COMPCAD", "COMPCURV", "STOPRE", "SUPA", "MSG",
-                "WORKPIECE", "UPATH", "SPATH", "DIAMOF", "STOP", "CYCLE832", "G642"}
+                "FFWOF", "CFTCP", "CFC", "CFIN", "COMPOF", "COMPCAD", "COMPCURV", "STOPRE", "MSG",
+                "WORKPIECE", "UPATH", "SPATH", "DIAMOF", "STOP", "CYCLE832", "G642", "ORIEULER", "ORIRPY",
+                "ORIVIRT1", "ORIVIRT2", "ORIRESET", "TOFRAME", "TCARR", "PAROT", "PAROTOF", "TOROT", "TOROTOF",
+                "G64", "G601", "CUT3DC", "CUT3DF", "CUTCONON", "CUTCONOF", "SPOS", "DYNNORM", "DYNPOS", "DYNROUGH",
+                "DYNSEMIFIN", "DYNFINISH", "FNORM", "FLIN", "FCUB", "CPRECON", "CPRECOF", "G17", "G18", "G19"}
 REFUSED_IDENTS = {
     "CYCL": "a Heidenhain cycle", "LBL": "a Heidenhain label (subprogram)", "FN": "a Heidenhain Q-parameter function",
     "IF": "program logic", "WHILE": "program logic", "FOR": "program logic", "REPEAT": "program logic",
     "GOTO": "a jump", "GOTOF": "a jump", "GOTOB": "a jump", "GOTOC": "a jump", "DEF": "a variable definition",
     "PROC": "a subprogram", "MCALL": "a modal subprogram call", "EXTCALL": "a subprogram call",
     "RL": "cutter radius compensation", "RR": "cutter radius compensation", "CC": "a Heidenhain circle centre",
-    "C": "a Heidenhain circle", "CR": "a Heidenhain circle", "CT": "a Heidenhain circle", "CP": "a Heidenhain helix",
+    "CR": "a Heidenhain circle", "CT": "a Heidenhain circle", "CP": "a Heidenhain helix",
     "RND": "a Heidenhain rounding", "CHF": "a Heidenhain chamfer", "APPR": "a Heidenhain approach",
-    "DEP": "a Heidenhain departure", "TRANS": "a frame shift", "ATRANS": "a frame shift", "ROT": "a frame rotation",
-    "AROT": "a frame rotation", "SCALE": "a frame scaling", "MIRROR": "a frame mirror", "CIP": "a circle through a point",
+    "DEP": "a Heidenhain departure", "SCALE": "a frame scaling", "MIRROR": "a frame mirror",
+    "ASCALE": "a frame scaling", "AMIRROR": "a frame mirror", "CIP": "a circle through a point",
     "POLY": "a polynomial", "BSPLINE": "a spline", "ASPLINE": "a spline",
-    "CSPLINE": "a spline", "CALL": "a subprogram call", "PLANE": "a tilted working plane",
+    "CSPLINE": "a spline", "CALL": "a subprogram call",
     "FAUTO": "a feed from the tool table", "AUTO": "a feed from the tool table"}
 REFUSED_G = {
     "41": "cutter radius compensation", "42": "cutter radius compensation", "41.2": "cutter radius compensation",
     "42.2": "cutter radius compensation", "73": "a canned cycle", "74": "a canned cycle", "76": "a canned cycle",
     "65": "a macro call", "66": "a macro call", "66.1": "a macro call", "67": "a macro call", "68": "a coordinate rotation",
-    "68.2": "a tilted work plane", "51": "scaling", "51.1": "mirroring", "52": "a local coordinate shift",
-    "92": "a position preset", "93": "inverse-time feed", "95": "feed per revolution", "16": "polar coordinates",
+    "51": "scaling", "51.1": "mirroring", "52": "a local coordinate shift",
+    "92": "a position preset", "95": "feed per revolution", "16": "polar coordinates", "68.3": "a tilted work plane "
+    "by the tool axis", "68.4": "a tilted work plane by the tool axis", "84": "a tapping cycle", "85": "a boring cycle",
+    "86": "a boring cycle", "87": "a boring cycle", "88": "a boring cycle", "89": "a boring cycle",
     "10": "data setting", "12.1": "polar interpolation", "7.1": "cylindrical interpolation", "5": "high-speed mode"}
-REFUSED_M = {"98": "a subprogram call", "99": "a subprogram return", "198": "a subprogram call"}
+REFUSED_M = {"98": "a subprogram call (with other words on its line)", "99": "a subprogram return (with other "
+             "words on its line)", "198": "a subprogram call of another file", "97": "a local subprogram call"}
 ROTARY = set("ABCUVW")
 UNITS_G = {"20": "in", "70": "in", "700": "in", "21": "mm", "71": "mm", "710": "mm"}
 
@@ -73,12 +84,19 @@ class Token:
 
 
 def strip_comments(source, lineno, text: str) -> str:
-    """The line with ( .. ) and ; comments blanked (columns kept)."""
-    out, depth, opened = [], 0, 0
+    """The line with ( .. ) and ; comments blanked (columns kept). A '(' right after '=' or
+    a name (Sinumerik's ``X=(R1+2)``, ``IC(5)``, ``SIN(30)``) opens an expression, not a comment."""
+    out, depth, opened, expr = [], 0, 0, 0
     for col, ch in enumerate(text):
         if depth == 0 and ch == ";":
             break
-        if ch == "(":
+        if depth == 0 and ch == "(" and (expr or _opens_expression(text, col)):
+            expr += 1
+            out.append(ch)
+        elif depth == 0 and ch == ")" and expr:
+            expr -= 1
+            out.append(ch)
+        elif ch == "(" and not expr:
             if depth == 0:
                 opened = col
             depth += 1
@@ -91,6 +109,13 @@ def strip_comments(source, lineno, text: str) -> str:
     if depth:
         raise ToolpathError(source, lineno, opened + 1, "a comment '(' is not closed on its line")
     return "".join(out)
+
+
+def _opens_expression(text: str, col: int) -> bool:
+    """Whether the '(' at ``col`` follows '=' or a name of two letters or more (``CYCLE81``,
+    ``IC``, ``SIN``): an address and its number (``X1``, ``M30``) is followed by a comment."""
+    before = text[:col].rstrip()
+    return before.endswith("=") or re.search(r"(?:^|[^A-Z0-9_])[A-Z_]{2,}[A-Z0-9_]*$", before, re.IGNORECASE) is not None
 
 
 def tokens(source: str, lineno: int, text: str) -> list[Token]:
@@ -122,8 +147,11 @@ def tokens(source: str, lineno: int, text: str) -> list[Token]:
 
 
 def word_code(text: str) -> str:
-    """A G or M number as a code: G01 -> "1", G43.50 -> "43.5"."""
+    """A G or M number as a code: G01 -> "1", G43.50 -> "43.5"; a number no control has (beyond
+    1e6) comes back as written, a code no table knows."""
     value = float(text)
+    if not abs(value) < 1e6:
+        return text
     return str(int(value)) if value == int(value) else repr(value)
 
 
@@ -140,16 +168,22 @@ def word_value(source, lineno, tok: Token) -> float:
 
 @dataclass
 class ModalState:
-    """The modal state of a G-code program as it is read (file units)."""
-    axis: tuple
-    position: list = field(default_factory=lambda: [math.nan] * 3)
-    motion: str = "1"                     # "0", "1", "2", "3"
+    """The modal state of a G-code program as it is read, beside its geometry
+    (:class:`pmcam.toolpath.gcode.motion.Motion`)."""
+    motion: str = "1"                     # "0", "1", "2", "3", or a drilling cycle "81" ..
     plane: str = "17"
     incremental: bool = False
-    feed: float = math.nan
     units: str | None = None
     vector_mode: str | None = None        # the dialect whose tool vectors are on, or None
-    moved: bool = False
+    tcp: bool = False                     # tool-centre-point control on: rotary words give the axis
+    rotary_at_rest: bool = False          # rotaries positioned outside TCP (3+2): X Y Z need a plane
+    inverse_time: bool = False            # G93
+    feed_per_minute: float = math.nan     # the last F of G94, taken up again after G93
+    arc_centres: str | None = None        # "absolute" (G90.1) or "incremental" (G91.1) where declared
+    retract: str = "98"                   # drilling cycles' retract: "98" (initial height) or "99" (R)
+    drill: dict = field(default_factory=dict)       # the active drilling cycle's words
+    modal_cycle: object = None            # Sinumerik MCALL's cycle, run at every position
+    heidenhain_cycle: object = None       # the cycle CYCL DEF last defined
     skipped: dict = field(default_factory=dict)
     unknown_start: list = field(default_factory=list)
 
@@ -157,9 +191,9 @@ class ModalState:
 @dataclass
 class LineWords:
     """What the words of one ISO line ask for (file units): the target, an arc's centre
-    (I, J, K) or radius, a tool vector and the column of its first word, the motion G
-    word, and whether the line moves, names an arc, switches tool vectors on or is a
-    reference move (G28, G30, G53)."""
+    (I, J, K) or radius, a tool vector and the column of its first word, rotary angles, the
+    motion G word, and whether the line moves, names an arc, switches tool vectors on or is a
+    reference move (G28, G30, G53, SUPA)."""
     target: list
     centre: list = field(default_factory=lambda: [None] * 3)
     radius: float | None = None
@@ -171,3 +205,8 @@ class LineWords:
     switched_on: bool = False
     reference: bool = False
     ijk: dict = field(default_factory=dict)
+    rotary: dict = field(default_factory=dict)      # letter -> (value, column)
+    given: set = field(default_factory=set)         # the axes X Y Z the line names
+    inverse_f: float | None = None                  # F under G93 (1/min)
+    words: dict = field(default_factory=dict)       # other addresses kept for what the line asks (Q, P, L)
+    plane_words: str | None = None                  # a G word that makes X Y Z I J K a frame (68.2)

@@ -44,13 +44,17 @@ def arc_points(start, end, centre, plane: str, clockwise: bool, tolerance: float
     return out
 
 
-def offset_centre(source, lineno, col, start, end, plane: str, offsets):
+def offset_centre(source, lineno, col, start, end, plane: str, offsets, absolute: bool = False):
     """The centre of an arc given by its offsets from the start (I, J, K; (3,), None where
-    not given), checked: the end on the circle, to 1e-3 of its radius."""
+    not given), or by its coordinates where ``absolute`` (G90.1; one not given: the start's),
+    checked: the end on the circle, to 1e-3 of its radius."""
     u, v, _ = PLANES[plane]
     if offsets[u] is None and offsets[v] is None:
         raise ToolpathError(source, lineno, col, "an arc needs its centre (I, J, K) or its radius (R)")
-    c = [start[i] + (offsets[i] or 0.0) for i in range(3)]
+    if absolute:
+        c = [start[i] if offsets[i] is None else offsets[i] for i in range(3)]
+    else:
+        c = [start[i] + (offsets[i] or 0.0) for i in range(3)]
     r0 = math.hypot(start[u] - c[u], start[v] - c[v])
     r1 = math.hypot(end[u] - c[u], end[v] - c[v])
     if abs(r0 - r1) > 1e-3 * max(r0, r1) + 1e-9:
