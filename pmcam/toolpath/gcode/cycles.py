@@ -14,7 +14,8 @@ The dialects' cycles as this reads them (file units):
 
 - ISO (LinuxCNC, Fanuc): ``G81``/``G82`` (a dwell is no move), ``G83`` (pecks, full retract),
   ``G73`` (pecks, chip breaking), with ``R`` the clearance plane, ``Z`` the bottom, ``Q`` the
-  peck, ``G98`` back to the height before the cycle (at least ``R``) or ``G99`` to ``R``; a
+  peck, ``G98`` back to the height before the cycle (at least ``R``) or ``G99`` to ``R`` (the default, as
+  LinuxCNC's rs274); a
   rapid re-entry and a chip-breaking retract of 0.010 inch (0.254 mm), as LinuxCNC;
 - Sinumerik ``CYCLE81``/``CYCLE82(RTP, RFP, SDIS, DP, DPR, ..)`` and ``CYCLE83(RTP, RFP, SDIS,
   DP, DPR, FDEP, FDPR, DAM, DTB, DTS, FRF, VARI)``: the clearance plane RFP + SDIS, the bottom

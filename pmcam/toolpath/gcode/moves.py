@@ -100,7 +100,7 @@ def drill(reader, lineno, col, w: LineWords):
         reader.fail(lineno, col, f"G{st.motion} outside the XY plane (G17) is not expanded by pmcam")
     if any(math.isnan(v) for v in m.position):
         reader.fail(lineno, col, f"G{st.motion} before the X, Y and Z positions are known")
-    if w.motion in CYCLE_G or not st.drill:
+    if not st.drill:                      # the initial level: kept until G80 or a motion not a cycle
         st.drill = {"initial": m.position[2]}
     d = st.drill
     if w.radius is not None:
@@ -117,7 +117,7 @@ def drill(reader, lineno, col, w: LineWords):
     retract = d["r"] if st.retract == "99" else max(d["initial"], d["r"])
     cycle = Drill(d["r"], d["z"], retract, d.get("q") if st.motion in ("83", "73") else None,
                   full_retract=st.motion != "73", chip_break=delta, rapid_gap=delta)
-    if m.position[2] < d["r"]:
+    if d["initial"] < d["r"]:             # below the R plane at the start: up to it (at every hole, as rs274)
         m.line_to(lineno, [m.position[0], m.position[1], d["r"]], True)
     x = w.target[0] if 0 in w.given else m.position[0]
     y = w.target[1] if 1 in w.given else m.position[1]

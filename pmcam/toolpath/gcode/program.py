@@ -37,6 +37,11 @@ _HELD = re.compile(r"^\s*(?:N\d+\s*)?(?:O\s*(?:<[^>]*>|\d+)\s*(?:SUB|IF|WHILE|DO
                    r"|M0*9[89]\b)|^\s*(?:\d+\s+)?(?:LBL|CALL\s+LBL)\b", re.IGNORECASE)
 
 
+def _local(name: str) -> bool:
+    """An RS274/NGC named parameter local to its call (``#<name>``, not ``#<_name>``)."""
+    return name.startswith("#<") and not name.startswith("#<_")
+
+
 def _comment_free(text: str) -> str:
     return re.sub(r"\([^)]*\)|;.*$", "", text)
 
@@ -147,7 +152,10 @@ class _Run:
             return frame[4] + 1
         self.calls.pop()
         if frame[1] is not None:
-            self.p.variables.values.update(frame[1])
+            values = self.p.variables.values
+            for key in [k for k in values if _local(k)]:
+                del values[key]
+            values.update(frame[1])
         return frame[0]
 
     def repeat_section(self, i, label, rep):
@@ -190,11 +198,15 @@ class _Run:
             self.p.fail(i + 1, f"{label} call: the subprogram is not defined in this file (a call of another "
                         "file is not understood by pmcam)")
         args = [self.value(i, a) for a in re.findall(r"\[[^\[\]]*(?:\[[^\[\]]*\][^\[\]]*)*\]", rest)]
-        saved = {f"#{n}": self.p.variables.values.get(f"#{n}", 0.0) for n in range(1, 31)}
+        values = self.p.variables.values
+        saved = {f"#{n}": values.get(f"#{n}", 0.0) for n in range(1, 31)}
+        saved |= {k: v for k, v in values.items() if _local(k)}      # named without _: local to a call
         target = self.call(i, label, 1, "ngc")
         self.calls[-1][1] = saved
+        for key in [k for k in values if _local(k)]:
+            del values[key]
         for n in range(1, 31):
-            self.p.variables.values[f"#{n}"] = args[n - 1] if n <= len(args) else 0.0
+            values[f"#{n}"] = args[n - 1] if n <= len(args) else 0.0
         return target
 
     def condition(self, i, rest) -> bool:

@@ -234,6 +234,8 @@ class _Reader:
             return moves.plane_68_2(self, lineno, w)
         if w.motion is not None:
             st.motion = w.motion
+            if w.motion not in CYCLE_G:
+                st.drill = {}                 # a motion not a cycle ends the cycles' initial level
         if w.reference:                      # G28/G30/G53/SUPA: the named axes leave for the machine's home
             for index in w.given:
                 self.m.position[index] = math.nan

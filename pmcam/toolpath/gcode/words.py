@@ -180,7 +180,8 @@ class ModalState:
     inverse_time: bool = False            # G93
     feed_per_minute: float = math.nan     # the last F of G94, taken up again after G93
     arc_centres: str | None = None        # "absolute" (G90.1) or "incremental" (G91.1) where declared
-    retract: str = "98"                   # drilling cycles' retract: "98" (initial height) or "99" (R)
+    retract: str = "99"                   # drilling cycles' retract: "98" (initial height) or "99" (R, the
+                                          # reference interpreter's default)
     drill: dict = field(default_factory=dict)       # the active drilling cycle's words
     modal_cycle: object = None            # Sinumerik MCALL's cycle, run at every position
     heidenhain_cycle: object = None       # the cycle CYCL DEF last defined
