@@ -155,4 +155,5 @@ def read_apt(handle, source: str, machine: Machine, units: str | None, rows: Row
     # negative: a feed in the coordinate unit; positive: metres per minute (MMPM, IPM)
     feeds = converted(columns["feed"], lambda f: np.where(f < 0, -f * scale, f * metres_to_machine))
     return Toolpath(source, stacked(columns, "xyz", lambda v: v * scale), stacked(columns, "ijk"), None,
-                    None, feeds, converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"], warnings)
+                    None, feeds, converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"], warnings,
+                    units or state.units or machine.length_unit, "apt")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,7 @@ from pmcam.toolpath.rows import MAX_MAGNITUDE, MIN_FEED, Rows, converted, stacke
 
 _ORIENT_AXIS = ("i", "j", "k")
 _ORIENT_EULER = ("phi", "theta", "psi")
-_KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsion"}
+_KNOWN = {"x", "y", "z", *_ORIENT_AXIS, *_ORIENT_EULER, "feed", "motion", "torsion", "line"}
 _MOTION = {"cut": False, "g1": False, "g01": False, "rapid": True, "g0": True, "g00": True}
 #: Lines parsed at once, and the characters such a block may hold (anything else, a NUL
 #: or a tab among them, is read line by line, as are the words "nan" and "inf").
@@ -82,7 +83,7 @@ def _parse_header(source: str, line: int, header: str) -> _Header:
         if name not in _KNOWN:
             raise ToolpathError(source, line, starts[col] + 1,
                                 f"unknown column {_shown(fields[col].strip())} (known: x, y, z, i, j, k, "
-                                "phi, theta, psi, feed, motion, torsion)")
+                                "phi, theta, psi, feed, motion, torsion, line)")
         if name in index:
             raise ToolpathError(source, line, starts[col] + 1, f"column {_shown(name)} appears twice")
         index[name] = col
@@ -159,7 +160,16 @@ class _RowParser:
             columns["rapid"].append(_MOTION[word])
         else:
             columns["rapid"].append(False)
-        columns["lines"].append(lineno)
+        columns["lines"].append(lineno if "line" not in h.index else self.source_line(lineno, fields, starts))
+
+    def source_line(self, lineno, fields, starts) -> int:
+        """A ``line`` cell: the row's line in the program it came from (``pmcam convert``)."""
+        col = self.header.index["line"]
+        cell = fields[col].strip()
+        if not re.fullmatch(r"\d{1,12}", cell) or int(cell) < 1:
+            raise ToolpathError(self.source, lineno, starts[col] + 1, f"line must be a line number (1, 2, ...), "
+                                                                     f"got {_shown(cell)}")
+        return int(cell)
 
     def block(self, lines: list) -> None:
         """Append the (line number, text) ``lines`` at once where every value is usable,
@@ -171,9 +181,10 @@ class _RowParser:
                 self.row(lineno, text)
             return
         columns = self.columns
+        source_lines = values.pop("line", None)
         for name, column in values.items():
             columns[name].extend(column.tolist())
-        columns["lines"].extend(lineno for lineno, _ in lines)
+        columns["lines"].extend(source_lines if source_lines is not None else (lineno for lineno, _ in lines))
         if "feed" in values:
             self.feed_now = float(values["feed"][-1])
 
@@ -198,6 +209,11 @@ class _RowParser:
             return None
         if h.orient is _ORIENT_AXIS and not (sum(values[n] ** 2 for n in _ORIENT_AXIS) >= 1e-24).all():
             return None
+        if "line" in h.index:
+            numbers = cells[h.index["line"]::h.width]
+            if not all(c.strip().isdigit() and 0 < len(c.strip()) <= 12 and int(c) > 0 for c in numbers):
+                return None
+            values["line"] = [int(c) for c in numbers]
         motion = h.index.get("motion")
         if motion is None:
             values["rapid"] = np.zeros(len(lines), dtype=bool)

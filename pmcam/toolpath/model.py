@@ -22,6 +22,8 @@ class Toolpath:
     rapid: np.ndarray
     lines: np.ndarray
     warnings: tuple[str, ...] = field(default=())
+    unit: str | None = None          # the length unit the file's numbers were in (None: the machine's)
+    format: str | None = None        # what it was read as: csv, apt, or a G-code dialect
 
     def __len__(self) -> int:
         return self.positions.shape[0]

@@ -27,6 +27,7 @@ and column.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 import re
 from pathlib import Path
 
@@ -127,7 +128,7 @@ def read_toolpath(path: str | os.PathLike, machine: Machine, units: str | None =
             if fmt in DIALECTS:
                 options = gcode or GcodeOptions(tuple(tool_axis), tolerance)
                 return read_gcode(handle, str(path), machine, units, rows, fmt, options)
-            return read_csv(handle, str(path), unit_scale(units, machine), rows)
+            return replace(read_csv(handle, str(path), unit_scale(units, machine), rows), unit=units or machine.length_unit, format="csv")
         except UnicodeDecodeError:
             raise _not_utf8(path) from None
 

@@ -95,5 +95,8 @@ def converted(values: np.ndarray, transform, dtype=float) -> np.ndarray:
 
 
 def unit_rows(v):
-    """Rows of v (k, 3) scaled to unit length."""
-    return v / np.linalg.norm(v, axis=1)[:, None]
+    """Rows of v (k, 3) scaled to unit length; a row of unit length to two ulps is kept as it
+    is (dividing it by its norm would move its last bits: a CSV written from unit axes reads
+    back to the same numbers)."""
+    norm = np.linalg.norm(v, axis=1)[:, None]
+    return np.where(np.abs(norm - 1.0) <= 4.5e-16, v, v / norm)

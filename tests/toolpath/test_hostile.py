@@ -36,7 +36,7 @@ CORPUS = [
     ("duplicate-column", "a.csv", b"x,y,z,i,j,k,X\n", 2, ":1:13: column 'x' appears twice"),
     ("one-huge-line", "a.csv", b"x" * 2_000_000, 2,
      ":1:1: unknown column 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx'... (2000000 characters) (known: x, y, z, i, j, "
-     "k, phi, theta, psi, feed, motion, torsion)"),
+     "k, phi, theta, psi, feed, motion, torsion, line)"),
     ("nul-bytes", "a.csv", b"x,y,z,i,j,k\n0.1,0,2.0\x00,0.5,0,0.8\n", 2,
      ":2:7: '2.0\\x00' is not a number (column z)"),
     ("tiny-feed", "a.csv", b"x,y,z,i,j,k,feed\n0.1,0,2.0,0.5,0,0.8,1e-300\n", 2,

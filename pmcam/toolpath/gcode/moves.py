@@ -10,7 +10,7 @@ import math
 from pmcam.errors import ToolpathError
 from pmcam.toolpath.gcode.cycles import Drill
 from pmcam.toolpath.gcode.frames import fanuc_g68_2
-from pmcam.toolpath.gcode.words import CYCLE_G, LineWords
+from pmcam.toolpath.gcode.words import LineWords
 
 
 def move(reader, lineno, col, w: LineWords):

@@ -23,6 +23,7 @@ control follows the path, are skipped with one warning that counts them.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 from pmcam.errors import ToolpathError
@@ -40,7 +41,12 @@ from pmcam.toolpath.model import Toolpath, unit_scale
 from pmcam.toolpath.rows import Rows, converted, stacked, usable_feed
 
 #: G-code dialects (``--format``); "gcode" reads any of them.
-DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "iso")
+DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "linuxcnc", "iso")
+_SIGNS = (("heidenhain", re.compile(r"^\s*\d*\s*BEGIN\s+PGM\b", re.I)),
+          ("sinumerik", re.compile(r"\b(TRAORI|TRAFOOF|MCALL|CYCLE\d+\s*\(|DEF\s+(REAL|INT)|SUPA|G64[1-4]?\b.*;|"
+                                   r"ORIWKS|ORIAXES|SOFT|FFWON|\w+=\S)", re.I)),
+          ("linuxcnc", re.compile(r"^\s*o\s*(<[^>]*>|\d+)\s+(sub|call|if|while|repeat|do)\b|#<|\bM4(28|29)\b", re.I)),
+          ("fanuc", re.compile(r"^\s*[O:]\d+\b|\bG43\.[45]\b|\bG68\.2\b|\bM98\b|#\d+\s*=", re.I)))
 ARC_CENTRES = ("auto", "incremental", "absolute")
 
 
@@ -73,6 +79,7 @@ class _Reader:
         self.variables = Variables()
         self.units, self.machine = units, machine
         self.ended = False
+        self.dialect = dialect
         k = options.kinematics
         self.tcp_words = ({w: True for w in k.tcp_on} | {w: False for w in k.tcp_off}) if k else {}
 
@@ -122,7 +129,7 @@ class _Reader:
         if refused:
             word = refused.group("word").upper()
             self.fail(lineno, refused.start("word") + 1, f"{word} ({REFUSED_IDENTS[word]}) is not understood by pmcam")
-        text = strip_comments(self.source, lineno, text)
+        text = strip_comments(self.source, lineno, text, self.dialect not in ("sinumerik", "heidenhain"))
         text = sinumerik.pre_line(self, lineno, text)
         text = expand_ngc(self.source, lineno, text, self.variables)
         toks = tokens(self.source, lineno, text)
@@ -375,11 +382,29 @@ class _Reader:
         return tuple(out)
 
 
+def detect_dialect(handle, lines: int = 500) -> str:
+    """The dialect a program is written in, from its first ``lines`` (the handle is rewound):
+    ``BEGIN PGM`` Heidenhain; TRAORI, MCALL, CYCLE..( ), DEF REAL, NAME= Sinumerik; o-words,
+    ``#<name>``, M428 LinuxCNC; O numbers, G43.4/G43.5, G68.2, M98, ``#1 =`` Fanuc; else ISO."""
+    found = "iso"
+    for _, text in zip(range(lines), handle):
+        for dialect, sign in _SIGNS:
+            if sign.search(text.split(";")[0] if dialect != "sinumerik" else text):
+                found = dialect
+                break
+        if found != "iso":
+            break
+    handle.seek(0)
+    return found
+
+
 def read_gcode(handle, source: str, machine: Machine, units: str | None, rows: Rows, dialect: str = "gcode",
                options: GcodeOptions = GcodeOptions()) -> Toolpath:
     """Read a G-code toolpath from an open text handle into the machine's unit (module
-    docstring); ``dialect`` one of DIALECTS."""
+    docstring); ``dialect`` one of DIALECTS ("gcode": the file's own, :func:`detect_dialect`,
+    any dialect's words read)."""
     reader = _Reader(source, rows, dialect, options, machine, units)
+    reader.dialect = detect_dialect(handle) if dialect == "gcode" else dialect
     for lineno, raw in Program(handle, source, reader.variables):
         stripped = raw.strip()
         if not stripped or stripped.startswith("%") or stripped.startswith("*"):
@@ -393,5 +418,6 @@ def read_gcode(handle, source: str, machine: Machine, units: str | None, rows: R
     columns = rows.finish()
     return Toolpath(source, stacked(columns, "xyz", lambda v: v * scale), stacked(columns, "ijk"), None, None,
                     converted(columns["feed"], lambda f: f * scale), converted(columns["rapid"], lambda v: v != 0, bool),
-                    columns["lines"], reader.warnings())
+                    columns["lines"], reader.warnings(), units or reader.state.units or machine.length_unit,
+                    reader.dialect)
 

@@ -83,9 +83,12 @@ class Token:
     col: int             # 1-based column
 
 
-def strip_comments(source, lineno, text: str) -> str:
+def strip_comments(source, lineno, text: str, parentheses: bool = True) -> str:
     """The line with ( .. ) and ; comments blanked (columns kept). A '(' right after '=' or
-    a name (Sinumerik's ``X=(R1+2)``, ``IC(5)``, ``SIN(30)``) opens an expression, not a comment."""
+    a name (Sinumerik's ``X=(R1+2)``, ``IC(5)``, ``SIN(30)``) opens an expression, not a comment;
+    without ``parentheses`` (Sinumerik, Heidenhain) only ';' starts one."""
+    if not parentheses:
+        return text.split(";", 1)[0].ljust(len(text))
     out, depth, opened, expr = [], 0, 0, 0
     for col, ch in enumerate(text):
         if depth == 0 and ch == ";":
