@@ -7,10 +7,27 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 
 from pmcam.errors import MachineFileError
+
+
+def read_text(path) -> str:
+    """A machine file's text; a :class:`MachineFileError` naming the line and column of a
+    byte that is not UTF-8, or why the file cannot be read."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise MachineFileError(path, "", f"cannot read machine file: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = len(data[data.rfind(b"\n", 0, exc.start) + 1:exc.start].decode("utf-8", "replace")) + 1
+        raise MachineFileError(f"{path}:{line}:{col}", "", f"byte 0x{data[exc.start]:02x} is not UTF-8 text "
+                                                           "(save the file as UTF-8)") from None
 
 
 def load_toml(text: str, source: str) -> dict:
@@ -19,6 +36,8 @@ def load_toml(text: str, source: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise MachineFileError(source, "", f"not valid TOML: {exc}") from None
+    except (ValueError, RecursionError) as exc:      # an integer of thousands of digits, nesting past the stack
+        raise MachineFileError(source, "", f"not a usable TOML file: {str(exc).split(';')[0]}") from None
 
 
 def merge(defaults: dict, override: dict, source: str, prefix: str) -> dict:

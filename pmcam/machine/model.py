@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from pmcam.errors import MachineFileError
-from pmcam.machine.file import angle, dump_toml, load_toml, merge, number, vector
+from pmcam.machine.file import angle, dump_toml, load_toml, merge, number, read_text, vector
 from pmcam.machine.frames import invert_transforms, poses_to_transforms, transforms_to_poses
 
 #: Length units accepted in machine files and by ``--units``, in metres.
@@ -115,11 +115,7 @@ class Machine:
         rest configuration is checked where a machine is loaded for use
         (:func:`pmcam.machine.rest.load_machine`)."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise MachineFileError(path, "", f"cannot read machine file: {exc.strerror}") from None
-        return cls.from_toml_text(text, source=str(path))
+        return cls.from_toml_text(read_text(path), source=str(path))
 
     @classmethod
     def from_toml_text(cls, text: str, *, source: str = "<string>") -> "Machine":
@@ -228,7 +224,7 @@ def _parent_tree(tree: dict, source: str, depth: int = 0) -> dict:
         if depth > 8 or not path.is_file():
             raise MachineFileError(source, "inherits", f"no machine file {path}" if depth <= 8
                                    else "machine files inherit from each other in a loop")
-        text, source = path.read_text(encoding="utf-8"), str(path)
+        text, source = read_text(path), str(path)
     parent_tree = load_toml(text, source)
     return merge(_parent_tree(parent_tree, source, depth + 1), parent_tree, source, prefix="")
 
