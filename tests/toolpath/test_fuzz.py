@@ -65,7 +65,11 @@ def mutated(data: bytes, edits) -> bytes:
 
 FUZZ = settings(max_examples=120, derandomize=True, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-KINEMATICS = GcodeOptions(kinematics=load_source_kinematics("linuxcnc-xyzac-trt"))
+AC, BC = (GcodeOptions(kinematics=load_source_kinematics(k)) for k in ("linuxcnc-xyzac-trt", "head-table-bc"))
+
+
+def kinematics(name: str) -> GcodeOptions:
+    return BC if "heidenhain" in name else AC
 
 
 @pytest.mark.parametrize("name", sorted(FILES))
@@ -81,12 +85,20 @@ def test_a_mutated_toolpath_reads_or_is_refused_by_place(tmp_path, monkeypatch, 
     def check(edits):
         path = tmp_path / f"m{suffix}"
         path.write_bytes(mutated(FILES[name], edits))
-        for gcode in (None, KINEMATICS):
+        for gcode in (None, kinematics(name)):
             try:
                 read_toolpath(path, machine, gcode=gcode)
             except PmcamError as exc:
                 assert str(exc).strip() and "\n" not in str(exc)
     check()
+
+
+@pytest.mark.parametrize("name", sorted(FILES))
+def test_the_unmutated_files_read(tmp_path, name):
+    """(So that the mutants start from files that read: a refusal of a mutant is its own.)"""
+    path = tmp_path / f"m{Path(name).suffix}"
+    path.write_bytes(FILES[name])
+    assert len(read_toolpath(path, load_machine("seed"), gcode=kinematics(name))) > 0
 
 
 def test_a_mutated_machine_file_loads_or_is_refused_by_name(tmp_path):

@@ -23,7 +23,8 @@ The dialects' cycles as this reads them (file units):
   RFP - FDPR), each DAM less than the last, but not less than DAM; VARI 1 back to the
   clearance plane between pecks, else a chip-breaking retract of 1 mm;
 - Heidenhain ``CYCL DEF 200 DRILLING``: the clearance plane Q203 + Q200, the bottom Q203 +
-  Q201, pecks of Q202 with a full retract, back to Q203 + max(Q200, Q204), fed at Q206.
+  Q201, pecks of Q202 counted from the surface Q203 with a full retract, back to
+  Q203 + max(Q200, Q204), fed at Q206.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ class Drill:
     chip_break: float = 0.0
     rapid_gap: float = 0.0          # how far above the depth reached a rapid re-entry stops
     degression: float = 0.0         # how much less each peck is than the last (Sinumerik DAM)
+    start: float | None = None      # the level the pecks count from (None: r; Heidenhain: the surface)
 
     def moves(self, x: float, y: float, z_now: float) -> list[tuple[tuple, bool]]:
         """The moves of one hole at (x, y) from the height ``z_now`` (at least ``r``: the
@@ -54,17 +56,19 @@ class Drill:
         return out
 
     def _down(self, x, y) -> list:
-        if self.peck is None or self.peck <= 0 or self.r - self.peck <= self.bottom:
+        level = self.r if self.start is None else self.start
+        if self.peck is None or self.peck <= 0 or level - self.peck <= self.bottom:
             return [((x, y, self.bottom), False)]
-        out, depth, peck = [], self.r, self.peck
-        while depth > self.bottom:
-            if self.full_retract and depth < self.r:       # back down, short of the depth reached
-                out.append(((x, y, min(depth + self.rapid_gap, self.r)), True))
-            depth = max(depth - peck, self.bottom)
-            out.append(((x, y, depth), False))
-            if depth <= self.bottom:
+        out, reached, target, peck = [], self.r, level, self.peck
+        while reached > self.bottom:
+            if self.full_retract and reached < self.r:       # back down, short of the depth reached
+                out.append(((x, y, min(reached + self.rapid_gap, self.r)), True))
+            target = max(target - peck, self.bottom)
+            out.append(((x, y, target), False))
+            reached = target
+            if reached <= self.bottom:
                 break
-            out.append(((x, y, self.r if self.full_retract else depth + self.chip_break), True))
+            out.append(((x, y, self.r if self.full_retract else reached + self.chip_break), True))
             if self.degression > 0:
                 peck = max(peck - self.degression, self.degression)
         return out

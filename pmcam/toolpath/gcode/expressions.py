@@ -183,6 +183,8 @@ class Expression:
             n = self.binary(0)
             self.take("]")
             return self.variables.get(f"R{int(n)}", True)
+        if text in ("TRUE", "FALSE"):
+            return float(text == "TRUE")
         v = self.variables.get(text, False)
         if v is None:
             self.fail(col, f"{text} is not a variable the program has set or declared")

@@ -134,7 +134,7 @@ def call_cycle(reader, lineno) -> None:
         reader.m.feed = q["Q206"]
     r = q["Q203"] + q["Q200"]
     run_cycle(reader, lineno, Drill(r, q["Q203"] + q["Q201"], q["Q203"] + max(q["Q200"], q["Q204"]),
-                                    peck=q["Q202"] or None, rapid_gap=q["Q200"]))
+                                    peck=q["Q202"] or None, rapid_gap=q["Q200"], start=q["Q203"]))
 
 
 def is_move(text: str) -> bool:

@@ -224,6 +224,8 @@ def assign_word(reader, lineno, t, w) -> None:
         w.radius, w.arc_words = assigned_value(reader, lineno, t), True
     elif name == "AR":
         reader.fail(lineno, t.col, "AR= (an arc by its angle) is not understood by pmcam")
+    elif name in ("T", "D", "S", "H"):                # T="ENDMILL_1": a tool by its name, no move
+        reader.skip(lineno, name)
     elif re.fullmatch(r"R\d+|_\w+", name) or name in reader.variables.values:
         reader.variables.set(name, assigned_value(reader, lineno, t))
     else:

@@ -1,0 +1,72 @@
+"""Programs in the style of real CAM posts read completely, as their controls would run them
+(tests/toolpath/posts/README.md)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmcam.machine import load_machine
+from pmcam.toolpath import read_toolpath
+from pmcam.toolpath.gcode import GcodeOptions, load_source_kinematics
+
+POSTS = Path(__file__).parent / "posts"
+S30, C30 = 0.5, math.sqrt(3) / 2
+
+
+def read(path, kinematics):
+    return read_toolpath(path, load_machine("seed"), units="mm",
+                         gcode=GcodeOptions(kinematics=load_source_kinematics(kinematics)))
+
+
+def rows_of(tp, line):
+    return np.flatnonzero(tp.lines == line)
+
+
+def test_an_nx_sinumerik_program():
+    tp = read(POSTS / "nx_sinumerik_840d.mpf", "head-table-ac")
+    assert tp.format == "sinumerik"
+    tilted = rows_of(tp, 20)                                     # after CYCLE800(..57..,0,20,0..)
+    np.testing.assert_allclose(tp.axes[tilted], [[math.sin(math.radians(20)), 0, math.cos(math.radians(20))]],
+                               atol=1e-12)
+    np.testing.assert_allclose(tp.positions[rows_of(tp, 28)[-1]], [10, 0, 5], atol=1e-12)   # TRAORI: the tip
+    a, c = math.radians(12.5), math.radians(20)
+    np.testing.assert_allclose(tp.axes[rows_of(tp, 30)[-1]], [math.sin(a) * math.sin(c), -math.sin(a) * math.cos(c),
+                                                              math.cos(a)], atol=1e-12)
+    holes = tp.positions[np.isin(tp.lines, [36, 37]) & (tp.positions[:, 2] < -4.99)]
+    np.testing.assert_allclose(holes, [[20, 20, -5], [30, 20, -5]], atol=1e-12)    # MCALL CYCLE81 at each position
+    assert "CYCLE832" in tp.warnings[0] and "MSG" in tp.warnings[0]
+
+
+def test_a_fusion_fanuc_program_and_the_same_without_spaces_and_in_inches(tmp_path):
+    tp = read(POSTS / "fusion_fanuc.nc", "table-table-ac")
+    assert tp.format == "fanuc"
+    plane = rows_of(tp, 16)                                      # G68.2 I90 J30 K-90: a 30 deg plane
+    np.testing.assert_allclose(tp.axes[plane], [[S30, 0.0, C30]], atol=1e-12)
+    feed = tp.feed[rows_of(tp, 27)[-1]]
+    assert feed == pytest.approx(math.sqrt(1 + 0.25 + 0.01) * 400, rel=1e-12)    # G93: length x F
+    bottoms = tp.positions[np.isin(tp.lines, [37, 38]) & (tp.positions[:, 2] < -7.99)]
+    np.testing.assert_allclose(bottoms, [[20, 20, -8], [30, 20, -8]], atol=1e-12)
+    packed = tmp_path / "packed.nc"
+    packed.write_text("".join(line if line.startswith("(") else line.replace(" ", "") + "\n"
+                              for line in (POSTS / "fusion_fanuc.nc").read_text().splitlines(keepends=False)))
+    np.testing.assert_array_equal(read(packed, "table-table-ac").positions, tp.positions)
+    inch = tmp_path / "inch.nc"
+    inch.write_text((POSTS / "fusion_fanuc.nc").read_text().replace("N15 G21", "N15 G20"))
+    big = read_toolpath(inch, load_machine("seed"), gcode=GcodeOptions(kinematics=load_source_kinematics("table-table-ac")))
+    ends = lambda path: path.positions[np.r_[np.flatnonzero(np.diff(path.lines)), len(path) - 1]]  # noqa: E731
+    np.testing.assert_allclose(ends(big), ends(tp) * 25.4, rtol=1e-12, atol=1e-9)    # (its arc in more chords)
+
+
+def test_an_nx_heidenhain_program():
+    tp = read(POSTS / "nx_heidenhain.h", "head-table-bc")
+    assert tp.format == "heidenhain"
+    np.testing.assert_allclose(tp.axes[rows_of(tp, 13)], [[S30, 0.0, C30]], atol=1e-12)   # PLANE SPATIAL SPB+30
+    b, c = math.radians(10), math.radians(20)
+    np.testing.assert_allclose(tp.axes[rows_of(tp, 23)[-1]], [math.sin(b) * math.cos(c), math.sin(b) * math.sin(c),
+                                                              math.cos(b)], atol=1e-12)      # M128, B/C
+    np.testing.assert_allclose(tp.positions[rows_of(tp, 26)], [[20, 20, 10]])                 # X+Q1
+    depths = tp.positions[np.isin(tp.lines, [36, 37]) & ~tp.rapid, 2]
+    np.testing.assert_allclose(depths, [-4, -8, -4, -8])         # CYCL DEF 200: pecks of 4 to -8, at two holes
+    np.testing.assert_allclose(tp.positions[rows_of(tp, 39)], [[30, 20, 50]])                 # CALL LBL 1
