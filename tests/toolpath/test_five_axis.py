@@ -164,3 +164,10 @@ def test_absolute_arc_centres_by_g90_1_or_the_option_and_a_refusal_naming_it(tmp
                read(write(tmp_path, "abs901.nc", "G90.1\n" + text))):
         np.testing.assert_allclose(np.hypot(tp.positions[1:, 0], tp.positions[1:, 1]), 10.0, atol=1e-12)
         np.testing.assert_allclose(tp.positions[-1], [0.0, 10.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("preset", ["linuxcnc-xyzac-trt", "linuxcnc-xyzbc-trt", "linuxcnc-5axiskins", "head-head-ba"])
+def test_one_states_axis_is_the_batchs(preset):
+    k = load_source_kinematics(preset)
+    angles = RNG.uniform(-360, 360, (200, 2))
+    np.testing.assert_allclose([k.tool_axis(a) for a in angles], k.tool_axes(angles), rtol=0, atol=1e-15)

@@ -25,7 +25,8 @@ MOST_HALVINGS = 8
 
 def angle_between(a, b) -> float:
     """The angle between unit vectors a and b (3,), deg."""
-    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b))))
+    cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    return math.degrees(math.atan2(math.sqrt(sum(c * c for c in cross)), sum(x * y for x, y in zip(a, b))))
 
 
 class Motion:
@@ -56,8 +57,7 @@ class Motion:
         self.moved = True
 
     def axis_of(self, angles: dict) -> tuple:
-        q = [[angles[a.letter] for a in self.kinematics.axes]]
-        return tuple(float(v) for v in self.kinematics.tool_axes(q)[0])
+        return self.kinematics.tool_axis([angles[a.letter] for a in self.kinematics.axes])
 
     def inverse_time_feed(self, length: float, f: float) -> None:
         """The feed of a G93 move of tip path ``length`` (file units) and F (1/min)."""
@@ -90,9 +90,9 @@ class Motion:
         def deviation(f0, f1):
             x0, x1 = (self.axis_of({k: a0[k] + (a1[k] - a0[k]) * f for k in a1}) for f in (f0, f1))
             mid = self.axis_of({k: a0[k] + (a1[k] - a0[k]) * (f0 + f1) / 2 for k in a1})
-            chord = np.add(x0, x1)
-            n = np.linalg.norm(chord)
-            return 180.0 if n < 1e-12 else angle_between(chord / n, mid)
+            chord = [u + v for u, v in zip(x0, x1)]
+            n = math.sqrt(sum(c * c for c in chord))
+            return 180.0 if n < 1e-12 else angle_between([c / n for c in chord], mid)
         cuts, todo = [], [(0.0, 1.0, 0)]
         while todo:
             f0, f1, depth = todo.pop()

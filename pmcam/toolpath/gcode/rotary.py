@@ -78,6 +78,19 @@ class SourceKinematics:
         return t
 
 
+    def tool_axis(self, angles_deg) -> tuple:
+        """The tool axis (3,) for one state's angles (k,) in chain order (deg): :meth:`tool_axes`
+        of one row, in plain floats (a reader asks one block at a time)."""
+        x, y, z = self.tool
+        for axis, q in zip(reversed(self.axes), reversed(list(angles_deg))):
+            (ux, uy, uz), angle = axis.direction, math.radians(axis.sign * q)
+            c, s = math.cos(angle), math.sin(angle)
+            dot = (x * ux + y * uy + z * uz) * (1 - c)
+            x, y, z = (x * c + (uy * z - uz * y) * s + ux * dot, y * c + (uz * x - ux * z) * s + uy * dot,
+                       z * c + (ux * y - uy * x) * s + uz * dot)
+        return (x, y, z)
+
+
 def _rotate(u: np.ndarray, angle: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rodrigues: each row of v (n, 3) turned by angle (n,) rad about the unit axis u (3,)."""
     c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
