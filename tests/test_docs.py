@@ -59,6 +59,10 @@ def test_the_readmes_machine_file_loads_and_inherits(tmp_path):
     assert list(m.actuators.velocity_max) == [0.8] * 5 + [0.6] * 2
 
 
+def test_the_readme_is_a_guide_of_at_most_150_lines():
+    assert len((ROOT / "README.md").read_text().splitlines()) <= 150
+
+
 def test_no_shared_path_nor_issue_number_in_what_users_read():
     texts = [ROOT / "README.md", *DOCS.glob("*.md"), *(ROOT / "pmcam").rglob("*.py"), *(ROOT / "cli").rglob("*.py")]
     for path in texts:

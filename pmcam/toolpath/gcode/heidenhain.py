@@ -1,4 +1,4 @@
-"""What is Heidenhain's own in a program (plain-language dialect, ``BEGIN PGM .. MM``):
+"""What is Heidenhain's own in a program (plain-language dialect, ``BEGIN PGM name MM``):
 
 - ``L X+.. Y+.. Z+.. [A/B/C..] F.. M..`` and ``LN .. TX TY TZ`` (a tool vector, with ``NX NY NZ``
   read and ignored); ``FMAX`` a rapid for its block; ``IX IY IZ`` incremental; values may be

@@ -113,7 +113,7 @@ def expand_ngc(source, lineno, text: str, variables: Variables) -> str:
 
 
 def _reference(source, lineno, ref: str, col: int, variables: Variables) -> str:
-    """The parameter a ``#..`` reference names: ``#<name>`` or ``#n`` (n possibly computed)."""
+    """The parameter a reference names: ``#<name>``, or ``#n`` with n possibly computed."""
     if ref.startswith("#<"):
         return "#<" + ref[2:-1].strip().lower() + ">"
     n = evaluate(source, lineno, ref[1:], col + 1, variables)
@@ -123,7 +123,7 @@ def _reference(source, lineno, ref: str, col: int, variables: Variables) -> str:
 
 
 def heidenhain_assignment(source, lineno, text: str, variables: Variables) -> bool:
-    """A ``Q.. = ..`` or ``FN n: Q.. = ..`` line done; False where the line is none."""
+    """A Q-parameter assignment (``Q1 = Q2 * 3``, ``FN 1: Q1 = +Q2 + +3``) done; False where the line is none."""
     fn = re.match(r"^\s*(?:\d+\s+)?(?P<fn>FN)\s*(?P<n>\d+)", text, re.IGNORECASE)
     if fn and fn.group("n") not in ("0", "1", "2", "3", "4", "5"):
         raise ToolpathError(source, lineno, fn.start("fn") + 1, f"FN {fn.group('n')} is not understood by pmcam "
