@@ -198,7 +198,7 @@ def test_three_axis_gcode_plans_with_the_tool_axis_it_is_given_within_a_tighter_
     (["--tool-axis", "0,0,0"], "Invalid value for '--tool-axis': expected three finite numbers I,J,K, not all 0, "
                                "got '0,0,0'"),
     (["--format", "dxf"], "Invalid value for '--format': 'dxf' is not one of 'auto', 'csv', 'apt', 'gcode', "
-                          "'sinumerik', 'heidenhain', 'fanuc', 'iso'."),
+                          "'sinumerik', 'heidenhain', 'fanuc', 'linuxcnc', 'iso'."),
 ])
 def test_bad_format_options_are_usage_errors(args, message):
     result = run("check", SAMPLES / "pocket_3axis.nc", *args)

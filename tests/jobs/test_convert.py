@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from pmcam.machine import load_machine
 from pmcam.toolpath import read_toolpath
-from pmcam.toolpath.gcode.reader import detect_dialect
+from pmcam.toolpath.gcode import detect_dialect
 from pmcam_cli.main import cli
 
 from conftest import SAMPLES

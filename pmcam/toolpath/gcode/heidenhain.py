@@ -68,7 +68,7 @@ def block(reader, lineno, raw: str) -> bool:
             reader.fail(lineno, m.start("rest") + 1, "FUNCTION TCPM .. AXIS SPAT (spatial angles for the rotary "
                                                      "words) is not understood by pmcam: post AXIS POS")
         else:
-            reader.state.tcp = what == "TCPM"
+            reader.state.tcp = what == "TCPM" and "RESET" not in m.group("rest").upper()
         return True
     return False
 
@@ -170,6 +170,8 @@ def move(reader, lineno, raw: str) -> None:
             reader.m_word(lineno, t, w)
         elif t.kind == "word" and name == "R" and float(t.text) == 0:
             pass                                      # R0: no radius compensation
+        elif t.kind == "word" and name == "LA":
+            pass                                      # M120 LA..: radius compensation's look-ahead
         elif t.kind == "word" and name in ("A", "B", "C"):
             reader.rotary_word(lineno, t, w)
         elif t.kind == "ident" or len(name) > 1:

@@ -23,30 +23,23 @@ control follows the path, are skipped with one warning that counts them.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 from pmcam.errors import ToolpathError
 from pmcam.machine.model import Machine
 from pmcam.toolpath.gcode import heidenhain, moves, sinumerik
+from pmcam.toolpath.gcode.dialects import detect_dialect
 from pmcam.toolpath.gcode.expressions import Variables
 from pmcam.toolpath.gcode.macros import expand_ngc
 from pmcam.toolpath.gcode.motion import Motion
 from pmcam.toolpath.gcode.program import Program
 from pmcam.toolpath.gcode.words import (CYCLE_G, END_M, PROGRAM, REFERENCE_G, REFERENCE_M, REFUSED_G, REFUSED_IDENTS,
-                                        REFUSED_M, REFUSED_START, ROTARY, SKIP_G, SKIP_IDENTS, SKIP_LINE, SKIP_M,
-                                        SKIP_WORDS, UNITS_G, LineWords, ModalState, Token, strip_comments, tokens,
-                                        word_code, word_value)
+                                        REFUSED_M, REFUSED_START, ROTARY, SETTING_G, SKIP_G, SKIP_IDENTS, SKIP_LINE,
+                                        SKIP_M, SKIP_WORDS, UNITS_G, LineWords, ModalState, Token, strip_comments,
+                                        tokens, word_code, word_value)
 from pmcam.toolpath.model import Toolpath, unit_scale
 from pmcam.toolpath.rows import Rows, converted, stacked, usable_feed
 
-#: G-code dialects (``--format``); "gcode" reads any of them.
-DIALECTS = ("gcode", "sinumerik", "heidenhain", "fanuc", "linuxcnc", "iso")
-_SIGNS = (("heidenhain", re.compile(r"^\s*\d*\s*BEGIN\s+PGM\b", re.I)),
-          ("sinumerik", re.compile(r"\b(TRAORI|TRAFOOF|MCALL|CYCLE\d+\s*\(|DEF\s+(REAL|INT)|SUPA|G64[1-4]?\b.*;|"
-                                   r"ORIWKS|ORIAXES|SOFT|FFWON|\w+=\S)", re.I)),
-          ("linuxcnc", re.compile(r"^\s*o\s*(<[^>]*>|\d+)\s+(sub|call|if|while|repeat|do)\b|#<|\bM4(28|29)\b", re.I)),
-          ("fanuc", re.compile(r"^\s*[O:]\d+\b|\bG43\.[45]\b|\bG68\.2\b|\bM98\b|#\d+\s*=", re.I)))
 ARC_CENTRES = ("auto", "incremental", "absolute")
 
 
@@ -265,7 +258,7 @@ class _Reader:
     def stray_words(self, lineno, w: LineWords):
         """P, Q, L outside what takes them (a dwell's P, a cycle's Q): a call or a parameter."""
         for name, tok in w.words.items():
-            if name == "P" and w.words.get("dwell"):
+            if name in ("P", "Q") and w.words.get("dwell"):
                 continue
             if name in ("L", "P", "Q"):
                 what = "a subprogram call" if name == "L" else "a cycle or subprogram parameter"
@@ -342,7 +335,7 @@ class _Reader:
             st.inverse_time = code == "93"
         elif code == "80":
             st.motion, st.drill = "0" if st.motion in CYCLE_G else st.motion, {}
-        elif code in ("43.5", "43.4"):
+        elif code in ("43.5", "43.4", "234"):              # (G234: Haas's G43.4)
             self.vector_dialect(lineno, t.col, "fanuc", f"G{code}")
             st.tcp = True
             if code == "43.5":
@@ -358,8 +351,8 @@ class _Reader:
             self.fail(lineno, t.col, f"G{t.text} ({what}) is not understood by pmcam")
         elif code in SKIP_G:
             self.skip(lineno, f"G{code}")
-            if code in ("4", "54.1", "10.6"):
-                w.words["dwell"] = True             # (their P is a time or an offset's number)
+            if code in SETTING_G:
+                w.words["dwell"] = True             # (their P, Q, R are a time, an offset, a mode)
         else:
             self.fail(lineno, t.col, f"G{t.text} is not understood by pmcam")
 
@@ -380,22 +373,6 @@ class _Reader:
         if self.units is not None and st.units is not None and self.units != st.units:
             out.append(f"{self.source}: the file says {st.units}, --units {self.units} given: using {self.units}")
         return tuple(out)
-
-
-def detect_dialect(handle, lines: int = 500) -> str:
-    """The dialect a program is written in, from its first ``lines`` (the handle is rewound):
-    ``BEGIN PGM`` Heidenhain; TRAORI, MCALL, CYCLE..( ), DEF REAL, NAME= Sinumerik; o-words,
-    ``#<name>``, M428 LinuxCNC; O numbers, G43.4/G43.5, G68.2, M98, ``#1 =`` Fanuc; else ISO."""
-    found = "iso"
-    for _, text in zip(range(lines), handle):
-        for dialect, sign in _SIGNS:
-            if sign.search(text.split(";")[0] if dialect != "sinumerik" else text):
-                found = dialect
-                break
-        if found != "iso":
-            break
-    handle.seek(0)
-    return found
 
 
 def read_gcode(handle, source: str, machine: Machine, units: str | None, rows: Rows, dialect: str = "gcode",

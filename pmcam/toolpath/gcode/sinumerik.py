@@ -68,6 +68,8 @@ def pre_line(reader, lineno, text: str) -> str:
         else:
             reader.skip(lineno, f"DEF {kind.split('[')[0].strip()}")
         return ""
+    text = re.sub(r"\b(TRAORI|TRAFOOF)\s*\([^)]*\)", lambda m: m.group(1).ljust(len(m.group(0))), text,
+                  flags=re.IGNORECASE)                 # TRAORI(1): the first transformation, as TRAORI
     while m := _CALL.search(text):
         close = _closing(text, m.end() - 1)
         if close < 0:

@@ -30,14 +30,17 @@ PROGRAM = re.compile(r"\s*(?:\d+\s+)?(?P<end>BEGIN|END)\s+PGM\b(?:\s+\S+)?(?:\s+
 
 SKIP_G = {"4", "40", "43", "54", "55", "56", "57", "58", "59", "54.1", "61", "61.1", "64", "641", "642",
            "643", "644", "17.1", "5.1", "8", "9", "60", "601", "602", "500", "153", "15", "50.1", "13.1", "40.1",
-           "15.1", "53.1", "49.1", "5.2", "10.6", "111", "112"}
+           "15.1", "53.1", "49.1", "5.2", "10.6", "111", "112", "5", "5.1", "8.1"}
+#: G words that change how the control follows the path, and take P, Q or R as settings
+#: (Fanuc's G05.1 Q1 AI contour control, G05 P10000 high-precision mode, G08 P1 look-ahead)
+SETTING_G = {"5", "5.1", "8", "8.1", "4", "54.1", "10.6"}
 #: G words whose axis words are no position of the toolpath (returns, machine coordinates)
 REFERENCE_G = {"28", "30", "53", "28.1", "30.1"}
 #: drilling cycles the reader expands, and the modes of their retract
 CYCLE_G = {"73", "81", "82", "83"}
 END_M = {"2", "30"}
 SKIP_M = {"0", "1", "3", "4", "5", "6", "7", "8", "9", "10", "11", "12", "13", "17", "18", "19", "126",
-           "127", "140", "141", "144", "145", "148", "149", "116", "117", "118", "136", "137"}
+           "127", "140", "141", "144", "145", "148", "149", "116", "117", "118", "136", "137", "120"}
 #: Heidenhain M words whose block positions are machine coordinates (no row)
 REFERENCE_M = {"91", "92"}
 SKIP_WORDS = set("STDH")             # spindle speed, tool, tool offsets
@@ -68,7 +71,8 @@ REFUSED_G = {
     "92": "a position preset", "95": "feed per revolution", "16": "polar coordinates", "68.3": "a tilted work plane "
     "by the tool axis", "68.4": "a tilted work plane by the tool axis", "84": "a tapping cycle", "85": "a boring cycle",
     "86": "a boring cycle", "87": "a boring cycle", "88": "a boring cycle", "89": "a boring cycle",
-    "10": "data setting", "12.1": "polar interpolation", "7.1": "cylindrical interpolation", "5": "high-speed mode"}
+    "10": "data setting", "12.1": "polar interpolation", "7.1": "cylindrical interpolation",
+    "254": "a dynamic work offset", "255": "a dynamic work offset"}
 REFUSED_M = {"98": "a subprogram call (with other words on its line)", "99": "a subprogram return (with other "
              "words on its line)", "198": "a subprogram call of another file", "97": "a local subprogram call"}
 ROTARY = set("ABCUVW")
