@@ -17,6 +17,7 @@ from pmcam.machine.model import Machine
 from pmcam.resolve import PathPoses, ResolutionSettings, StateSpace
 from pmcam.resolve.diagnostics import check_rows
 from pmcam.resolve.results import RowReport
+from pmcam.timing import RefusedStages, refused_stages
 from pmcam.toolpath import Toolpath, as_written
 
 
@@ -38,8 +39,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     then backs off before it and comes back after it, and both sides may plan), else the
     rows the choice fails (a back-off the choice fails drops the row it backs off from);
     where the choice goes through, the rows where it changes branch and the plan's
-    reconfiguration is refused (:func:`_stuck_switches`), else the shorter run at each
-    positioning move that ``pmcam plan`` refuses (:func:`_refused_moves`); before each
+    reconfiguration is refused, else the shorter run at each positioning move that ``pmcam
+    plan`` refuses (both found by :func:`pmcam.timing.refused_stages`); before each
     round, the run ends the tool cannot back off from at all (:func:`_backing_off`).
     Returns the rows kept and the RowReports of the rows dropped (rows of ``toolpath``)."""
     from pmcam.resolve import resolve
@@ -51,9 +52,8 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
             break
         resolution = resolve(machine, sub, settings, compare=False)
         if resolution.ok:
-            bad, reports = _stuck_switches(machine, resolution, settings)
-            if not len(bad):
-                bad, reports = _refused_moves(machine, resolution, origin, settings)
+            stages = refused_stages(machine, resolution, settings)
+            bad, reports = _stuck_switches(stages) if stages.switches else _refused_moves(stages, origin)
         else:
             reports = {int(r.row): r for r in resolution.infeasible}
             closed = [np.arange(c["first_row"], c["last_row"] + 1) for c in resolution.closed if "first_row" in c]
@@ -74,59 +74,27 @@ def plannable_rows(machine: Machine, toolpath: Toolpath, rows, settings: Resolut
     return rows, [dropped[r] for r in sorted(dropped)]
 
 
-def _stuck_switches(machine: Machine, resolution, settings: ResolutionSettings):
-    """The rows (of the resolved path) where it changes branch and ``pmcam plan`` refuses
-    the reconfiguration (:func:`pmcam.timing.reconfigure.reconfiguration`, default timing):
-    the tool cannot back off or come back along its axis, or no move joins the branches
-    beyond the retract plane; and their RowReports (the row is feasible; "reconfiguration:
-    the tool cannot back off", "... come back" or "reconfiguration: no move joins the
-    branches"): dropped, the run splits there, and the split's own back-offs, rows of the
-    linked path, are resolved like any."""
-    from pmcam.errors import RefusedError
-    from pmcam.timing import TimingSettings
-    from pmcam.timing.reconfigure import legs, reconfiguration
-    bad, reports = [], {}
-    for seg in resolution.segments:
-        if seg.entry is None:
-            continue
-        lo = seg.lo
-        arrive = resolution.configuration(lo)
-        leave = (seg.entry.actuators, seg.entry.pose, seg.entry.alpha)
-        try:
-            reconfiguration(machine, arrive, leave, TimingSettings(), settings, "")
-            continue
-        except RefusedError:
-            stuck = legs(machine, arrive, leave, TimingSettings(), settings)[-1]
-        bad.append(lo)
-        reports[lo] = RowReport(lo, True, 0.0, 0.0, 0.0, 0.0, [{
-            "constraint": f"reconfiguration: the tool cannot {stuck}" if stuck else
-            "reconfiguration: no move joins the branches", "value": None, "limit": None}])
+def _stuck_switches(stages: RefusedStages):
+    """The rows (of the resolved path) where it changes branch and ``pmcam plan`` refuses the
+    reconfiguration (:func:`pmcam.timing.refused_stages`): the tool cannot back off or come
+    back along its axis, or no move joins the branches beyond the retract plane; and their
+    RowReports (the row is feasible; "reconfiguration: the tool cannot back off", "... come
+    back" or "reconfiguration: no move joins the branches"): dropped, the run splits there,
+    and the split's own back-offs, rows of the linked path, are resolved like any."""
+    bad = [lo for lo, _ in stages.switches]
+    reports = {lo: RowReport(lo, True, 0.0, 0.0, 0.0, 0.0, [{
+        "constraint": f"reconfiguration: the tool cannot {stuck}" if stuck else
+        "reconfiguration: no move joins the branches", "value": None, "limit": None}]) for lo, stuck in stages.switches}
     return np.array(bad, dtype=int), reports
 
 
-def _refused_moves(machine: Machine, resolution, origin, settings: ResolutionSettings):
-    """The positioning moves of the resolved path, from rest, between its runs and back to
-    rest, planned as ``pmcam plan`` plans them (:func:`pmcam.timing.positioning.positioning`,
-    default timing): at each move refused, the rows (of the resolved path) of the shorter
-    run beside it (a run: the segments between two moves, joined by reconfigurations), and
-    their RowReports (feasible; "positioning move from row a to row b: ...", rows of the
-    toolpath, 1-based), so that the move goes to the run after it or from the one before."""
-    from pmcam.errors import RefusedError
-    from pmcam.machine.rest import rest_configuration
-    from pmcam.timing import TimingSettings
-    from pmcam.timing.positioning import positioning
-    bounds = [seg.lo for seg in resolution.segments if seg.entry is None] + [len(resolution.poses)]
-    runs = list(zip(bounds[:-1], bounds[1:]))
-    rest, at = rest_configuration(machine), resolution.configuration
-    bad, reports = [], {}
-    for k in range(len(runs) + 1):
-        start = rest if k == 0 else at(runs[k - 1][1] - 1)
-        end = rest if k == len(runs) else at(runs[k][0])
-        try:
-            positioning(machine, *start, *end, TimingSettings(), settings)
-            continue
-        except RefusedError:
-            pass
+def _refused_moves(stages: RefusedStages, origin):
+    """At each positioning move ``pmcam plan`` refuses (:func:`pmcam.timing.refused_stages`),
+    the rows (of the resolved path) of the shorter run beside it, and their RowReports
+    (feasible; "positioning move from row a to row b: ...", rows of the toolpath, 1-based),
+    so that the move goes to the run after it or from the one before."""
+    runs, bad, reports = stages.runs, [], {}
+    for k in stages.moves:
         beside = [runs[j] for j in (k - 1, k) if 0 <= j < len(runs)]
         lo, hi = min(beside, key=lambda run: run[1] - run[0])
         source = "rest" if k == 0 else f"row {origin[runs[k - 1][1] - 1] + 1}"

@@ -248,6 +248,7 @@ def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
     splits there."""
     from pmcam.resolve import ResolutionSettings, resolve
     from pmcam.placement.continuity import _stuck_switches
+    from pmcam.timing import refused_stages
     from pmcam.timing import time_plan
     from pmcam.errors import RefusedError
     toolpath = read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed)
@@ -255,7 +256,7 @@ def test_a_switch_the_tool_cannot_back_off_from_is_a_stuck_switch(seed):
         machine = seed.with_retract(retract)
         resolution = resolve(machine, toolpath, compare=False)
         assert resolution.ok and resolution.reconfigurations == [43]
-        rows, reports = _stuck_switches(machine, resolution, ResolutionSettings())
+        rows, reports = _stuck_switches(refused_stages(machine, resolution, ResolutionSettings()))
         assert rows.tolist() == stuck
     assert reports[43].feasible and reports[43].violations[0]["constraint"] == "reconfiguration: the tool cannot back off"
     with pytest.raises(RefusedError, match="^the reconfiguration at row 44: the tool cannot back off 0.16 "):
@@ -269,6 +270,7 @@ def test_a_switch_whose_change_of_branch_plan_refuses_is_a_stuck_switch(seed, mo
     import pmcam.timing.reconfigure
     from pmcam.errors import RefusedError
     from pmcam.placement.continuity import _stuck_switches
+    from pmcam.timing import refused_stages
     from pmcam.resolve import ResolutionSettings, resolve
 
     def refused(*args, **kwargs):
@@ -276,7 +278,7 @@ def test_a_switch_whose_change_of_branch_plan_refuses_is_a_stuck_switch(seed, mo
     machine = seed.with_retract(0.05)
     resolution = resolve(machine, read_toolpath(SAMPLES / "reconfigure_6axis.csv", seed), compare=False)
     monkeypatch.setattr(pmcam.timing.reconfigure, "positioning", refused)
-    rows, reports = _stuck_switches(machine, resolution, ResolutionSettings())
+    rows, reports = _stuck_switches(refused_stages(machine, resolution, ResolutionSettings()))
     assert rows.tolist() == [43]
     assert reports[43].feasible and reports[43].violations[0]["constraint"] == "reconfiguration: no move joins the branches"
 
