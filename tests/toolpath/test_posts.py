@@ -75,14 +75,16 @@ def test_an_nx_heidenhain_program():
 @pytest.mark.parametrize("name, text, kinematics, axis", [
     ("traori.mpf", "N10 TRAORI(1)\nN20 G0 X0 Y0 Z5 A3=0 B3=0 C3=1\nN30 G1 X1 A3=1 B3=0 C3=1 F100\nN40 TRAFOOF\nM30\n",
      "head-table-ac", [math.sqrt(0.5), 0, math.sqrt(0.5)]),
-    ("haas.nc", "%\nO1\nG5.1 Q1\nG05 P10000\nG0 A0 C0\nG0 X0 Y0 Z5\nG234 H1\nG1 X1 A30 C90 F100\nG49\nM30\n",
+    ("haas.nc", "%\nO1\nG5.1 Q1\nG05 P10000\nG187 P2 E0.01\nG103 P1\nG0 A0 C0\nG0 X0 Y0 Z5\nG234 H1\n"
+     "G1 X1 A30 C90 F100\nG49\nM30\n",
      "table-table-ac", [0.5, 0, C30]),
     ("tcpm.h", "0 BEGIN PGM X MM\n1 L B+0 C+0 FMAX\n2 L X+0 Y+0 Z+5 FMAX\n3 FUNCTION TCPM F TCP AXIS POS PATHCTRL AXIS "
      "REFPNT TIP-TIP\n4 L X+1 B+30 C+0 F100 M120 LA5\n5 FUNCTION TCPM RESET\n6 END PGM X MM\n", "head-table-bc",
      [S30, 0, C30])], ids=["traori-1", "haas-g234-g5.1", "tcpm-refpnt-m120"])
 def test_what_posts_write_around_tcp_control(tmp_path, name, text, kinematics, axis):
-    """TRAORI(1); Fanuc's G5.1 Q1 and G05 P10000 (path-following modes) and Haas's G234 (its
-    G43.4); FUNCTION TCPM .. REFPNT TIP-TIP, M120 LA5 (look-ahead) and FUNCTION TCPM RESET."""
+    """TRAORI(1); Fanuc's G5.1 Q1 and G05 P10000 (path-following modes), Haas's G187 P2 E0.01 and
+    G103 P1 (smoothing, look-ahead) and G234 (its G43.4); FUNCTION TCPM .. REFPNT TIP-TIP, M120
+    LA5 (look-ahead) and FUNCTION TCPM RESET."""
     path = tmp_path / name
     path.write_text(text)
     tp = read(path, kinematics)

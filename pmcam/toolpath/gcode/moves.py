@@ -132,3 +132,15 @@ def plane_68_2(reader, lineno, w: LineWords):
     frame.set_tilt(fanuc_g68_2(*angles), origin)
     reader.m.set_frame(frame)
     reader.m.axis = frame.normal()
+
+
+def stray_words(reader, lineno, w: LineWords):
+    """P, Q, L, E outside what takes them (a dwell's P, a cycle's Q, a setting's P, Q, E): refused."""
+    for name, tok in w.words.items():
+        if name in ("P", "Q", "E") and w.words.get("dwell"):
+            continue
+        if name == "E":
+            reader.fail(lineno, tok.col, f"E{tok.text} is not understood by pmcam")
+        if name in ("L", "P", "Q"):
+            what = "a subprogram call" if name == "L" else "a cycle or subprogram parameter"
+            reader.fail(lineno, tok.col, f"{name}{tok.text} ({what}) is not understood by pmcam")

@@ -243,7 +243,7 @@ class _Reader:
         self.vectors(lineno, toks, w)
         if st.motion in CYCLE_G and (w.moved or w.motion in CYCLE_G):
             return moves.drill(self, lineno, toks[0].col, w)
-        self.stray_words(lineno, w)
+        moves.stray_words(self, lineno, w)
         if w.arc_words and st.motion not in ("2", "3"):
             self.fail(lineno, toks[0].col, "an arc centre or radius without G2 or G3")
         if w.rotary:
@@ -254,15 +254,6 @@ class _Reader:
             sinumerik.run_cycle(self, lineno, st.modal_cycle)
         if "M99" in w.words:
             heidenhain.call_cycle(self, lineno)
-
-    def stray_words(self, lineno, w: LineWords):
-        """P, Q, L outside what takes them (a dwell's P, a cycle's Q): a call or a parameter."""
-        for name, tok in w.words.items():
-            if name in ("P", "Q") and w.words.get("dwell"):
-                continue
-            if name in ("L", "P", "Q"):
-                what = "a subprogram call" if name == "L" else "a cycle or subprogram parameter"
-                self.fail(lineno, tok.col, f"{name}{tok.text} ({what}) is not understood by pmcam")
 
     def vectors(self, lineno, toks, w: LineWords):
         """I, J, K as a Fanuc tool vector or an arc's centre; the line's tool vector set."""
@@ -311,7 +302,7 @@ class _Reader:
             self.rotary_word(lineno, t, w)
         elif name in SKIP_WORDS:
             self.skip(lineno, name)
-        elif name in ("P", "Q", "L"):
+        elif name in ("P", "Q", "L", "E"):
             w.words[name] = t
         else:
             self.fail(lineno, t.col, f"{name}{t.text} is not understood by pmcam")

@@ -30,10 +30,11 @@ PROGRAM = re.compile(r"\s*(?:\d+\s+)?(?P<end>BEGIN|END)\s+PGM\b(?:\s+\S+)?(?:\s+
 
 SKIP_G = {"4", "40", "43", "54", "55", "56", "57", "58", "59", "54.1", "61", "61.1", "64", "641", "642",
            "643", "644", "17.1", "5.1", "8", "9", "60", "601", "602", "500", "153", "15", "50.1", "13.1", "40.1",
-           "15.1", "53.1", "49.1", "5.2", "10.6", "111", "112", "5", "5.1", "8.1"}
+           "15.1", "53.1", "49.1", "5.2", "10.6", "111", "112", "5", "5.1", "8.1", "187", "103"}
 #: G words that change how the control follows the path, and take P, Q or R as settings
-#: (Fanuc's G05.1 Q1 AI contour control, G05 P10000 high-precision mode, G08 P1 look-ahead)
-SETTING_G = {"5", "5.1", "8", "8.1", "4", "54.1", "10.6"}
+#: (Fanuc's G05.1 Q1 AI contour control, G05 P10000 high-precision mode, G08 P1 look-ahead;
+#: Haas's G187 P2 E0.01 smoothing and G103 P1 look-ahead)
+SETTING_G = {"5", "5.1", "8", "8.1", "4", "54.1", "10.6", "187", "103"}
 #: G words whose axis words are no position of the toolpath (returns, machine coordinates)
 REFERENCE_G = {"28", "30", "53", "28.1", "30.1"}
 #: drilling cycles the reader expands, and the modes of their retract
