@@ -92,7 +92,8 @@ def test_a_rotary_positioning_at_rest_sets_the_axis_and_then_x_y_z_need_a_plane_
 def test_rotary_words_without_source_kinematics_and_unknown_axes_are_refused(tmp_path):
     with pytest.raises(ToolpathError, match=r":2:13: A-30 is a rotary-axis angle: give --source-kinematics"):
         read(write(tmp_path, "a.ngc", "G43.4 H1\nG0 X0 Y0 Z0 A-30 C0\n"))
-    with pytest.raises(ToolpathError, match=r"a.ngc:1:1: M428 is not understood by pmcam"):
+    with pytest.raises(ToolpathError, match=r"a.ngc:1:1: M428 is not understood by pmcam \(LinuxCNC's TCP switch, a "
+                                            r"site's remap: give --source-kinematics, e.g. linuxcnc-xyzac-trt\)"):
         read(write(tmp_path, "a.ngc", "M428\nG0 X0 Y0 Z0 A-30 C0\n"))       # a site's remap: the kinematics names it
     with pytest.raises(ToolpathError, match=r":2:13: B30: the source kinematics linuxcnc-xyzac-trt has no B axis"):
         read(write(tmp_path, "b.ngc", "M428\nG0 X0 Y0 Z0 B30\n"), "linuxcnc-xyzac-trt")

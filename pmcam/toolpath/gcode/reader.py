@@ -218,7 +218,9 @@ class _Reader:
         elif code in SKIP_M:
             self.skip(lineno, f"M{code}")
         else:
-            self.fail(lineno, tok.col, f"M{tok.text} is not understood by pmcam")
+            hint = " (LinuxCNC's TCP switch, a site's remap: give --source-kinematics, e.g. linuxcnc-xyzac-trt)" \
+                if code in ("428", "429") else ""
+            self.fail(lineno, tok.col, f"M{tok.text} is not understood by pmcam{hint}")
 
     def iso_line(self, lineno, toks):
         """An ISO line: its words read (:meth:`iso_word`), then what they ask for done."""
