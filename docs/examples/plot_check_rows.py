@@ -12,10 +12,10 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-import pmcam
 from pmcam.jobs import CheckOptions, run_check
 
-samples = Path(pmcam.__file__).resolve().parent.parent / "samples"
+# sphinx-gallery runs an example from its own directory, docs/examples
+samples = Path.cwd().resolve().parents[1] / "samples"
 outcome = run_check(samples / "untwisted_rapid_5axis.csv", CheckOptions())
 report = outcome.report
 print(f"{report['feasible']} of {report['poses']} rows feasible (working mode {report['machine_mode']:+d})")

@@ -12,12 +12,12 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-import pmcam
 from pmcam.machine import load_machine
 from pmcam.resolve import resolve
 from pmcam.toolpath import read_toolpath
 
-samples = Path(pmcam.__file__).resolve().parent.parent / "samples"
+# sphinx-gallery runs an example from its own directory, docs/examples
+samples = Path.cwd().resolve().parents[1] / "samples"
 machine = load_machine("seed")
 toolpath = read_toolpath(samples / "helix_5axis.csv", machine)
 resolution = resolve(machine, toolpath)
