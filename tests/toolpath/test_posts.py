@@ -90,3 +90,16 @@ def test_what_posts_write_around_tcp_control(tmp_path, name, text, kinematics, a
     tp = read(path, kinematics)
     np.testing.assert_allclose(tp.axes[-1], axis, atol=1e-12)
     np.testing.assert_allclose(tp.positions[-1], [1, 0, 5], atol=1e-12)
+
+
+def test_heidenhain_circles_are_the_iso_arcs(tmp_path):
+    """CC with C .. DR+, CR .. R+ DR-, and CC alone (the position as centre): the same chords
+    as G3 and G2 with the same centres."""
+    heidenhain = tmp_path / "c.h"
+    heidenhain.write_text("0 BEGIN PGM C MM\n1 L X+10 Y+0 Z+0 FMAX\n2 CC X+0 Y+0\n3 C X+0 Y+10 DR+ F100\n"
+                          "4 CR X+10 Y+20 R+10 DR- F100\n5 CC\n6 L X+5 Y+20 F100\n7 C IX+10 DR+\n8 END PGM C MM\n")
+    iso = tmp_path / "c.nc"
+    iso.write_text("G21 G90\nG0 X10 Y0 Z0\nG3 X0 Y10 I-10 J0 F100\nG2 X10 Y20 R10\nG1 X5 Y20\nG3 X15 Y20 I5 J0\n")
+    h, g = read(heidenhain, "head-table-bc"), read(iso, "head-table-bc")
+    np.testing.assert_allclose(h.positions, g.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.hypot(*h.positions[h.lines == 4][:, :2].T), 10.0, atol=1e-12)

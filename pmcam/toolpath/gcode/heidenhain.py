@@ -1,5 +1,6 @@
 """What is Heidenhain's own in a program (plain-language dialect, ``BEGIN PGM name MM``):
 
+- ``CC`` (the circle centre), ``C .. DR±`` and ``CR .. R± DR±`` arcs (:func:`circle`);
 - ``L X+.. Y+.. Z+.. [A/B/C..] F.. M..`` and ``LN .. TX TY TZ`` (a tool vector, with ``NX NY NZ``
   read and ignored); ``FMAX`` a rapid for its block; ``IX IY IZ`` incremental; values may be
   Q parameters (``X+Q1``); ``M128``/``M129`` and ``FUNCTION TCPM``/``FUNCTION RESET TCPM`` switch
@@ -30,6 +31,7 @@ _CYCL_CALL = re.compile(_NUMBERED + r"CYCL\s+CALL\b(?P<rest>.*)$", re.IGNORECASE
 _PLANE = re.compile(_NUMBERED + r"PLANE\s+(?P<kind>\w+)(?P<rest>.*)$", re.IGNORECASE)
 _FUNCTION = re.compile(_NUMBERED + r"FUNCTION\s+(?P<what>RESET\s+TCPM|TCPM|MODE)\b(?P<rest>.*)$", re.IGNORECASE)
 _MOVE = re.compile(_NUMBERED + r"LN?\b", re.IGNORECASE)
+_CIRCLE = re.compile(_NUMBERED + r"(?P<kind>CC|CR|C)\b", re.IGNORECASE)
 _VALUE = re.compile(r"\b(?P<name>[A-Z]+)\s*(?P<v>[+-]?\s*(?:\d+\.?\d*|\.\d+))", re.IGNORECASE)
 _SKIPPED = {"247": "CYCL DEF 247", "32": "CYCL DEF 32", "9": "CYCL DEF 9"}
 
@@ -138,12 +140,55 @@ def call_cycle(reader, lineno) -> None:
 
 
 def is_move(text: str) -> bool:
-    return _MOVE.match(text) is not None
+    return _MOVE.match(text) is not None or _CIRCLE.match(text) is not None
+
+
+def circle(reader, lineno, text: str, kind: str) -> None:
+    """A circle block: ``CC`` with X and Y (the circle centre: modal; IX, IY from the position;
+    alone, the position), ``C`` with X, Y and DR (an arc around it to X Y), ``CR`` with X, Y, R
+    and DR (an arc by its radius, R < 0 for more than half a circle); DR+ counter-clockwise, in
+    the XY plane (tool axis Z)."""
+    text = re.sub(r"\bDR\s*([+-])", lambda g: "DR" + g.group(1) + "1", text, flags=re.IGNORECASE)
+    toks = tokens(reader.source, lineno, text)
+    st, m, col = reader.state, reader.m, toks[0].col
+    w = LineWords(list(m.position))
+    direction = radius = None
+    for t in toks[1:]:
+        if t.kind == "word" and t.name in ("X", "Y", "Z", "IX", "IY", "IZ"):
+            reader.coordinate(lineno, t, "XYZ".index(t.name[-1]), w, t.name.startswith("I"))
+        elif t.kind == "word" and t.name == "DR" and kind != "CC":
+            direction = float(t.text)
+        elif t.kind == "word" and t.name == "R" and kind == "CR":
+            radius = reader.value(lineno, t)
+        elif t.kind == "word" and t.name == "F" and kind != "CC":
+            reader.set_feed(lineno, t, w)
+        elif t.kind == "word" and t.name == "M":
+            reader.m_word(lineno, t, w)
+        else:
+            reader.fail(lineno, t.col, f"{t.name}{t.text} is not understood in a Heidenhain {kind} block")
+    if kind == "CC":
+        centre = tuple(w.target[i] if i in w.given else m.position[i] for i in (0, 1))
+        if any(v != v for v in centre):
+            reader.fail(lineno, col, "CC before the X and Y positions are known")
+        st.circle_centre = centre
+        return
+    if direction is None:
+        reader.fail(lineno, col, f"{kind} needs its direction, DR+ or DR-")
+    if kind == "C" and st.circle_centre is None:
+        reader.fail(lineno, col, "C before a circle centre (CC)")
+    if any(v != v for v in m.position):
+        reader.fail(lineno, col, f"{kind} before the X, Y and Z positions are known")
+    centre = [st.circle_centre[0], st.circle_centre[1], None] if kind == "C" else [None] * 3
+    points = m.arc_points(reader.source, lineno, col, w.target, "17", direction < 0, centre, radius,
+                          reader.options.tolerance / reader.file_scale(), True)
+    m.follow(lineno, points, w.target)
 
 
 def move(reader, lineno, raw: str) -> None:
-    """An ``L`` or ``LN`` block (module docstring)."""
+    """An ``L`` or ``LN`` block, or a circle (module docstring)."""
     text = expand_q(reader.source, lineno, _uncommented(raw), reader.variables)
+    if c := _CIRCLE.match(text):
+        return circle(reader, lineno, text, c.group("kind").upper())
     toks = tokens(reader.source, lineno, text)
     st, kind = reader.state, toks[0].name
     w = LineWords(list(reader.m.position))

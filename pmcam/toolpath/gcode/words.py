@@ -56,8 +56,8 @@ REFUSED_IDENTS = {
     "IF": "program logic", "WHILE": "program logic", "FOR": "program logic", "REPEAT": "program logic",
     "GOTO": "a jump", "GOTOF": "a jump", "GOTOB": "a jump", "GOTOC": "a jump", "DEF": "a variable definition",
     "PROC": "a subprogram", "MCALL": "a modal subprogram call", "EXTCALL": "a subprogram call",
-    "RL": "cutter radius compensation", "RR": "cutter radius compensation", "CC": "a Heidenhain circle centre",
-    "CR": "a Heidenhain circle", "CT": "a Heidenhain circle", "CP": "a Heidenhain helix",
+    "RL": "cutter radius compensation", "RR": "cutter radius compensation",
+    "CT": "a Heidenhain tangential circle", "CP": "a Heidenhain helix",
     "RND": "a Heidenhain rounding", "CHF": "a Heidenhain chamfer", "APPR": "a Heidenhain approach",
     "DEP": "a Heidenhain departure", "SCALE": "a frame scaling", "MIRROR": "a frame mirror",
     "ASCALE": "a frame scaling", "AMIRROR": "a frame mirror", "CIP": "a circle through a point",
@@ -193,6 +193,7 @@ class ModalState:
     drill: dict = field(default_factory=dict)       # the active drilling cycle's words
     modal_cycle: object = None            # Sinumerik MCALL's cycle, run at every position
     heidenhain_cycle: object = None       # the cycle CYCL DEF last defined
+    circle_centre: tuple | None = None    # Heidenhain's CC (X, Y), program frame
     skipped: dict = field(default_factory=dict)
     unknown_start: list = field(default_factory=list)
 
