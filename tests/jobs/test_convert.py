@@ -55,8 +55,11 @@ def test_a_bad_line_column_is_refused_with_its_place(tmp_path):
     ("%\nO1000\nG90 G54\n", "fanuc"), ("G43.4 H1\nG1 X0 A0 C0\n", "fanuc"),
     ("0 BEGIN PGM P MM\n", "heidenhain"), ("; NX\nN10 TRAORI\n", "sinumerik"), ("N10 DEF REAL _A\n", "sinumerik"),
     ("N10 MCALL CYCLE81(10,0,2,-5)\n", "sinumerik"), ("o100 sub\n", "linuxcnc"), ("M428 ;TCP\n", "linuxcnc"),
-    ("#<_depth> = 2\n", "linuxcnc"), ("G21 G90\nG0 X0 Y0\n(a comment = with an equals sign)\n", "iso")],
+    ("#<_depth> = 2\n", "linuxcnc"), ("G21 G90\nG0 X0 Y0\n(a comment = with an equals sign)\n", "iso"),
+    ("(roughing out in soft material)\nG0 X0 Y0\n", "iso"), ("G90\n#1=5\n", "fanuc"),
+    ("N10 G64 ;continuous path\n", "sinumerik")],
     ids=["fanuc-o", "fanuc-tcp", "heidenhain", "sinumerik-traori", "sinumerik-def", "sinumerik-mcall",
-         "linuxcnc-sub", "linuxcnc-m428", "linuxcnc-named", "iso"])
+         "linuxcnc-sub", "linuxcnc-m428", "linuxcnc-named", "iso", "a-comments-words", "fanuc-parameter",
+         "sinumerik-g64-comment"])
 def test_the_dialect_comes_from_the_content(text, dialect):
     assert detect_dialect(io.StringIO(text)) == dialect

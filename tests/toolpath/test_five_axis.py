@@ -172,3 +172,15 @@ def test_one_states_axis_is_the_batchs(preset):
     k = load_source_kinematics(preset)
     angles = RNG.uniform(-360, 360, (200, 2))
     np.testing.assert_allclose([k.tool_axis(a) for a in angles], k.tool_axes(angles), rtol=0, atol=1e-15)
+
+
+def test_a_rotary_word_alone_on_its_line_is_no_heidenhain_circle(tmp_path):
+    """LinuxCNC's boat turns C on a line of its own (C-6.898): a rotation on the spot under TCP
+    control, not Heidenhain's circle block C X.. DR.. (which reading it as stopped the boat)."""
+    text = "M428\nG21 G90\nG0 X0 Y0 Z5 A-30 C0\nC-6.898\nC 90\nM429\nM30\n"
+    tp = read(write(tmp_path, "c.ngc", text), "linuxcnc-xyzac-trt")
+    a, c = math.radians(-30), math.radians(90)
+    np.testing.assert_allclose(tp.positions, [[0, 0, 5]] * len(tp))
+    np.testing.assert_allclose(tp.axes[-1], [math.sin(a) * math.sin(c), math.sin(a) * math.cos(c), math.cos(a)],
+                               atol=1e-12)
+    assert tp.lines[-1] == 5

@@ -31,7 +31,8 @@ _CYCL_CALL = re.compile(_NUMBERED + r"CYCL\s+CALL\b(?P<rest>.*)$", re.IGNORECASE
 _PLANE = re.compile(_NUMBERED + r"PLANE\s+(?P<kind>\w+)(?P<rest>.*)$", re.IGNORECASE)
 _FUNCTION = re.compile(_NUMBERED + r"FUNCTION\s+(?P<what>RESET\s+TCPM|TCPM|MODE)\b(?P<rest>.*)$", re.IGNORECASE)
 _MOVE = re.compile(_NUMBERED + r"LN?\b", re.IGNORECASE)
-_CIRCLE = re.compile(_NUMBERED + r"(?P<kind>CC|CR|C)\b", re.IGNORECASE)
+#: a circle block: the keyword and a space (``C X+45 DR+``), never a rotary word (``C-6.898``)
+_CIRCLE = re.compile(_NUMBERED + r"(?P<kind>CC|CR|C)(?=\s|$)", re.IGNORECASE)
 _VALUE = re.compile(r"\b(?P<name>[A-Z]+)\s*(?P<v>[+-]?\s*(?:\d+\.?\d*|\.\d+))", re.IGNORECASE)
 _SKIPPED = {"247": "CYCL DEF 247", "32": "CYCL DEF 32", "9": "CYCL DEF 9"}
 
@@ -139,8 +140,9 @@ def call_cycle(reader, lineno) -> None:
                                     peck=q["Q202"] or None, rapid_gap=q["Q200"], start=q["Q203"]))
 
 
-def is_move(text: str) -> bool:
-    return _MOVE.match(text) is not None or _CIRCLE.match(text) is not None
+def is_move(text: str, dialect: str) -> bool:
+    """An L or LN block, or in a Heidenhain program a circle block."""
+    return _MOVE.match(text) is not None or (dialect == "heidenhain" and _CIRCLE.match(text) is not None)
 
 
 def circle(reader, lineno, text: str, kind: str) -> None:
@@ -187,7 +189,7 @@ def circle(reader, lineno, text: str, kind: str) -> None:
 def move(reader, lineno, raw: str) -> None:
     """An ``L`` or ``LN`` block, or a circle (module docstring)."""
     text = expand_q(reader.source, lineno, _uncommented(raw), reader.variables)
-    if c := _CIRCLE.match(text):
+    if reader.dialect == "heidenhain" and (c := _CIRCLE.match(text)):
         return circle(reader, lineno, text, c.group("kind").upper())
     toks = tokens(reader.source, lineno, text)
     st, kind = reader.state, toks[0].name

@@ -116,7 +116,7 @@ class _Reader:
             return
         if heidenhain.block(self, lineno, text):
             return
-        if heidenhain.is_move(text):
+        if heidenhain.is_move(text, self.dialect):
             return heidenhain.move(self, lineno, text)
         refused = REFUSED_START.match(text)
         if refused:
