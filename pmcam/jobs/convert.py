@@ -15,29 +15,12 @@ from pmcam.files.atomic import atomic_output
 from pmcam.jobs.inputs import InputOptions
 from pmcam.machine import load_machine
 from pmcam.toolpath import Toolpath, read_toolpath
+from pmcam.toolpath.csv_reader import csv_columns
 from pmcam.toolpath.model import unit_scale
 
 
 def _cell(value: float) -> str:
     return "" if math.isnan(value) else repr(float(value))
-
-
-def program_columns(toolpath: Toolpath, scale: float) -> tuple[list[str], np.ndarray]:
-    """The CSV's numeric columns and their values (n, k), lengths divided by ``scale``."""
-    names, data = ["x", "y", "z"], [np.asarray(toolpath.positions, dtype=float) / scale]
-    if toolpath.five_axis:
-        names += ["i", "j", "k"]
-        data.append(np.asarray(toolpath.axes, dtype=float))
-        torsion = None if toolpath.torsion is None else np.asarray(toolpath.torsion, dtype=float)
-        if torsion is not None and np.isfinite(torsion).any():
-            names.append("torsion")
-            data.append(np.degrees(torsion)[:, None])
-    else:
-        names += ["phi", "theta", "psi"]
-        data.append(np.degrees(np.asarray(toolpath.euler, dtype=float)))
-    names.append("feed")
-    data.append((np.asarray(toolpath.feed, dtype=float) / scale)[:, None])
-    return names, np.hstack(data)
 
 
 def run_convert(source, output, inputs: InputOptions = InputOptions()) -> Toolpath:
@@ -46,7 +29,7 @@ def run_convert(source, output, inputs: InputOptions = InputOptions()) -> Toolpa
     machine = load_machine(inputs.machine)
     toolpath = read_toolpath(source, machine, inputs.units, None, inputs.fmt, gcode=inputs.gcode())
     scale = unit_scale(toolpath.unit, machine)
-    names, values = program_columns(toolpath, scale)
+    names, values = csv_columns(toolpath, scale, partial=True)
     rapid, lines = np.asarray(toolpath.rapid, dtype=bool), np.asarray(toolpath.lines)
     with atomic_output(output) as handle:
         handle.write(",".join(names + ["motion", "line"]) + "\n")

@@ -258,27 +258,35 @@ def read_csv(handle, source: str, scale: float, rows: Rows):
                     converted(columns["rapid"], lambda v: v != 0, bool), columns["lines"])
 
 
+def csv_columns(toolpath: Toolpath, scale: float = 1.0, partial: bool = False) -> tuple[list[str], np.ndarray]:
+    """The numeric columns of a toolpath's CSV and their values (n, k), lengths divided by
+    ``scale``: x, y, z, the tool axis or the ZYZ angles (deg), the torsion (deg) and the feed;
+    those two where given on every row, or with ``partial`` where given on any (an empty cell
+    where not: the reader takes it as none, and a feed as the one before)."""
+    names, data = ["x", "y", "z"], [np.asarray(toolpath.positions, dtype=float) / scale]
+    given = np.any if partial else np.all
+    if toolpath.five_axis:
+        names += ["i", "j", "k"]
+        data.append(np.asarray(toolpath.axes, dtype=float))
+        if toolpath.torsion is not None and given(np.isfinite(np.asarray(toolpath.torsion, dtype=float))):
+            names.append("torsion")
+            data.append(np.degrees(np.asarray(toolpath.torsion, dtype=float))[:, None])
+    else:
+        names += ["phi", "theta", "psi"]
+        data.append(np.degrees(np.asarray(toolpath.euler, dtype=float)))
+    feed = np.asarray(toolpath.feed, dtype=float)
+    if partial or np.isfinite(feed).all():         # (a feed applies from its row on)
+        names.append("feed")
+        data.append(feed[:, None] / scale)
+    return names, np.hstack(data)
+
+
 def write_csv(path, toolpath: Toolpath) -> None:
     """A toolpath as a CSV file pmcam reads back (in the unit the toolpath is held in, the
-    machine's): x, y, z, the tool axis or the ZYZ angles (deg), the torsion where pinned on
-    every row, the feed where given on every row, and ``motion``."""
+    machine's): :func:`csv_columns` and ``motion``."""
     from pmcam.files.atomic import atomic_output
-    columns = ["x", "y", "z"]
-    data = [np.asarray(toolpath.positions)]
-    if toolpath.five_axis:
-        columns += ["i", "j", "k"]
-        data.append(np.asarray(toolpath.axes))
-        if toolpath.torsion is not None and np.isfinite(np.asarray(toolpath.torsion)).all():
-            columns.append("torsion")
-            data.append(np.degrees(np.asarray(toolpath.torsion))[:, None])
-    else:
-        columns += ["phi", "theta", "psi"]
-        data.append(np.degrees(np.asarray(toolpath.euler)))
-    feed = np.asarray(toolpath.feed)
-    if np.isfinite(feed).all():                     # (a feed applies from its row on: all or none)
-        columns.append("feed")
-        data.append(feed[:, None])
+    columns, values = csv_columns(toolpath)
     with atomic_output(path) as handle:
         handle.write(",".join(columns + ["motion"]) + "\n")
-        for values, r in zip(np.hstack(data), np.asarray(toolpath.rapid)):
-            handle.write(",".join([f"{v:.12g}" for v in values] + ["rapid" if r else "cut"]) + "\n")
+        for row, r in zip(values, np.asarray(toolpath.rapid)):
+            handle.write(",".join([f"{v:.12g}" for v in row] + ["rapid" if r else "cut"]) + "\n")

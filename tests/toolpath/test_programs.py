@@ -130,3 +130,14 @@ def test_named_parameters_are_local_to_their_call(tmp_path):
     path.write_text("#<depth> = -1\no1 sub\nG1 X1 Y1 Z#<depth> F10\no1 endsub\nG0 X0 Y0 Z1\no1 call\nM2\n")
     with pytest.raises(ToolpathError, match=r"local.ngc:3:11: the parameter #<depth> is read before it is set"):
         read_toolpath(path, load_machine("seed"))
+
+
+def test_a_cycles_fixed_retract_is_in_the_files_unit(tmp_path):
+    """G73's chip-breaking retract is LinuxCNC's 0.010 inch (0.254 mm) whatever the file's unit:
+    0.00254 in a program in dm (the machine's unit, the program saying none), not 0.254 dm."""
+    path = tmp_path / "dm.ngc"
+    path.write_text("G90 G17\nG0 X0 Y0 Z5\nG73 R2 Z-2.5 Q1 X8 Y5 F50\nG80\nM2\n")
+    tp = read_toolpath(path, load_machine("seed-dm"))
+    z, rapid = tp.positions[:, 2], tp.rapid
+    breaks = [(z[i - 1], z[i]) for i in range(1, len(tp)) if rapid[i] and not rapid[i - 1] and z[i] < 2]
+    assert breaks and all(abs(up - (depth + 0.00254)) < 1e-12 for depth, up in breaks)

@@ -23,7 +23,7 @@ from pmcam.toolpath.gcode import moves
 from pmcam.toolpath.gcode.cycles import Drill
 from pmcam.toolpath.gcode.frames import from_vectors, heidenhain_euler, heidenhain_spatial
 from pmcam.toolpath.gcode.macros import expand_q, heidenhain_assignment
-from pmcam.toolpath.gcode.words import LineWords, tokens
+from pmcam.toolpath.gcode.words import LineWords, strip_comments, tokens
 
 _NUMBERED = r"^\s*(?:\d+\s+)?"
 _CYCL_DEF = re.compile(_NUMBERED + r"CYCL\s+DEF\s+(?P<n>\d+)(?:\.(?P<sub>\d+))?(?P<rest>.*)$", re.IGNORECASE)
@@ -31,6 +31,8 @@ _CYCL_CALL = re.compile(_NUMBERED + r"CYCL\s+CALL\b(?P<rest>.*)$", re.IGNORECASE
 _PLANE = re.compile(_NUMBERED + r"PLANE\s+(?P<kind>\w+)(?P<rest>.*)$", re.IGNORECASE)
 _FUNCTION = re.compile(_NUMBERED + r"FUNCTION\s+(?P<what>RESET\s+TCPM|TCPM|MODE)\b(?P<rest>.*)$", re.IGNORECASE)
 _MOVE = re.compile(_NUMBERED + r"LN?\b", re.IGNORECASE)
+#: how every block :func:`block` does begins: a line that begins otherwise is none of them
+_BLOCK_START = re.compile(_NUMBERED + r"(?:FN\s*\d|Q[LR]?\d+\s*=|CYCL\b|PLANE\b|FUNCTION\b)", re.IGNORECASE)
 #: a circle block: the keyword and a space (``C X+45 DR+``), never a rotary word (``C-6.898``)
 _CIRCLE = re.compile(_NUMBERED + r"(?P<kind>CC|CR|C)(?=\s|$)", re.IGNORECASE)
 _VALUE = re.compile(r"\b(?P<name>[A-Z]+)\s*(?P<v>[+-]?\s*(?:\d+\.?\d*|\.\d+))", re.IGNORECASE)
@@ -48,6 +50,8 @@ def _values(reader, lineno, text: str) -> dict:
 
 def block(reader, lineno, raw: str) -> bool:
     """A Heidenhain block done (module docstring); False where the line is none of these."""
+    if not _BLOCK_START.match(raw):
+        return False
     text = _uncommented(raw)
     if heidenhain_assignment(reader.source, lineno, text, reader.variables):
         return True
@@ -104,9 +108,7 @@ def cycle_definition(reader, lineno, m) -> None:
 def _tilt(reader, rotation) -> None:
     frame = reader.m.frame.copy()
     frame.set_tilt(rotation)
-    reader.m.set_frame(frame)
-    if frame.tilted:
-        reader.m.axis = frame.normal()
+    reader.m.set_plane(frame)
 
 
 def plane(reader, lineno, m) -> None:
@@ -188,7 +190,7 @@ def circle(reader, lineno, text: str, kind: str) -> None:
 
 def move(reader, lineno, raw: str) -> None:
     """An ``L`` or ``LN`` block, or a circle (module docstring)."""
-    text = expand_q(reader.source, lineno, _uncommented(raw), reader.variables)
+    text = strip_comments(reader.source, lineno, expand_q(reader.source, lineno, _uncommented(raw), reader.variables))
     if reader.dialect == "heidenhain" and (c := _CIRCLE.match(text)):
         return circle(reader, lineno, text, c.group("kind").upper())
     toks = tokens(reader.source, lineno, text)

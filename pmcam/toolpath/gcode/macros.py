@@ -24,6 +24,7 @@ from pmcam.toolpath.gcode.expressions import Variables, evaluate
 _FUNCTION = re.compile(r"(ABS|ACOS|ASIN|ATAN|COS|EXP|FIX|FUP|LN|ROUND|SIN|SQRT|TAN|EXISTS)\s*\[", re.IGNORECASE)
 _Q_LINE = re.compile(r"^\s*(?:\d+\s+)?(?:FN\s*(?P<fn>\d+)\s*:\s*)?(?P<name>Q[LR]?\d+)\s*=\s*(?P<expr>.*?)\s*$",
                      re.IGNORECASE)
+_FN = re.compile(r"^\s*(?:\d+\s+)?(?P<fn>FN)\s*(?P<n>\d+)", re.IGNORECASE)
 _Q_VALUE = re.compile(r"(?<=[A-Z])\s*(?P<sign>[+-])?\s*(?P<q>Q[LR]?\d+)\b", re.IGNORECASE)
 
 
@@ -124,7 +125,7 @@ def _reference(source, lineno, ref: str, col: int, variables: Variables) -> str:
 
 def heidenhain_assignment(source, lineno, text: str, variables: Variables) -> bool:
     """A Q-parameter assignment (``Q1 = Q2 * 3``, ``FN 1: Q1 = +Q2 + +3``) done; False where the line is none."""
-    fn = re.match(r"^\s*(?:\d+\s+)?(?P<fn>FN)\s*(?P<n>\d+)", text, re.IGNORECASE)
+    fn = _FN.match(text)
     if fn and fn.group("n") not in ("0", "1", "2", "3", "4", "5"):
         raise ToolpathError(source, lineno, fn.start("fn") + 1, f"FN {fn.group('n')} is not understood by pmcam "
                             "(it reads FN 0 to FN 5, the arithmetic)")

@@ -40,13 +40,14 @@ class Motion:
         self.angles = {a.letter: math.nan for a in kinematics.axes} if kinematics else {}
         self.angle_step = angle_step_deg
         self.frame = Frame()
+        self.frame_tilted, self.frame_identity = False, True     # (the frame's, kept as it is set)
         self.feed = math.nan                        # file units per minute
         self.moved = False
         self.rotary_moves = 0                       # G93 moves of the rotary axes alone
 
     def emit(self, lineno, point, rapid, axis=None):
         c = self.columns
-        for name, value in zip("xyz", self.frame.to_workpiece(point) if not self.frame.identity else point):
+        for name, value in zip("xyz", point if self.frame_identity else self.frame.to_workpiece(point)):
             c[name].append(float(value))
         for name, value in zip("ijk", axis if axis is not None else self.axis):
             c[name].append(float(value))
@@ -78,13 +79,13 @@ class Motion:
         if any(math.isnan(v) for v in start_angles.values()):
             self.axis = end_axis
             return self.emit(lineno, target, rapid)
-        for f in self._pieces(start_angles, angles, self.axis, end_axis):
+        for f in self._pieces(start_angles, angles):
             point = [s + (t - s) * f for s, t in zip(start, target)]
             mid = {k: start_angles[k] + (angles[k] - start_angles[k]) * f for k in angles}
             self.emit(lineno, point, rapid, self.axis_of(mid) if f < 1 else end_axis)
         self.axis = end_axis
 
-    def _pieces(self, a0, a1, t0, t1) -> list[float]:
+    def _pieces(self, a0, a1) -> list[float]:
         """Fractions (0, 1] at which the move is written so that the great circle between
         consecutive rows stays within ``angle_step`` of the angles' own path."""
         def deviation(f0, f1):
@@ -128,3 +129,10 @@ class Motion:
         if not any(math.isnan(v) for v in self.position):
             self.position = list(frame.to_program(self.frame.to_workpiece(self.position)))
         self.frame = frame
+        self.frame_tilted, self.frame_identity = frame.tilted, frame.identity
+
+    def set_plane(self, frame: Frame) -> None:
+        """A working plane: the frame set, the tool turned to its normal where it is tilted."""
+        self.set_frame(frame)
+        if self.frame_tilted:
+            self.axis = frame.normal()

@@ -15,7 +15,7 @@ from pmcam.toolpath.gcode.words import LineWords
 
 def move(reader, lineno, col, w: LineWords):
     st, m = reader.state, reader.m
-    if st.rotary_at_rest and not st.tcp and not m.frame.tilted:
+    if st.rotary_at_rest and not st.tcp and not m.frame_tilted:
         reader.fail(lineno, col, "X Y Z after a rotary positioning outside TCP control and without a tilted "
                                "working plane are machine positions, not the tool tip on the part: the program "
                                "needs TRAORI, M128 or FUNCTION TCPM, G43.4, or a tilted plane (CYCLE800, PLANE, "
@@ -31,14 +31,17 @@ def move(reader, lineno, col, w: LineWords):
         return
     if st.motion in ("2", "3"):
         return arc(reader, lineno, col, w)
-    inverse_time(reader, lineno, col, w, math.dist(m.position, target) if not rapid else 0.0)
+    inverse_time(reader, lineno, col, w, math.dist(m.position, target))
     m.line_to(lineno, target, rapid)
 
+
 def inverse_time(reader, lineno, col, w: LineWords, length: float):
+    """Under G93, the feed of a G1/G2/G3 move of tip path ``length`` (file units); rapids have none."""
     if reader.state.inverse_time and reader.state.motion != "0":
         if w.inverse_f is None:
             reader.fail(lineno, col, "under G93 (inverse time) every G1, G2 and G3 move needs its F")
         reader.m.inverse_time_feed(length, w.inverse_f)
+
 
 def arc(reader, lineno, col, w: LineWords):
     st, m = reader.state, reader.m
@@ -61,6 +64,7 @@ def arc(reader, lineno, col, w: LineWords):
                                "G90.1 in the file)")
     inverse_time(reader, lineno, col, w, m.arc_length(m.position, points))
     m.follow(lineno, points, w.target)
+
 
 def rotary_move(reader, lineno, col, w: LineWords):
     st, m = reader.state, reader.m
@@ -87,9 +91,9 @@ def rotary_move(reader, lineno, col, w: LineWords):
     target = w.target if w.moved else list(m.position)
     if st.motion in ("2", "3"):
         reader.fail(lineno, col, "an arc that turns rotary axes is not understood by pmcam")
-    rapid = st.motion == "0"
-    inverse_time(reader, lineno, col, w, math.dist(m.position, target) if not rapid else 0.0)
-    m.line_to(lineno, target, rapid, angles)
+    inverse_time(reader, lineno, col, w, math.dist(m.position, target))
+    m.line_to(lineno, target, st.motion == "0", angles)
+
 
 def drill(reader, lineno, col, w: LineWords):
     """A drilling cycle's hole at the line's X Y (module :mod:`~pmcam.toolpath.gcode.cycles`)."""
@@ -113,7 +117,7 @@ def drill(reader, lineno, col, w: LineWords):
         reader.fail(lineno, col, f"G{st.motion} needs its R (the clearance plane) and Z (the bottom)")
     if "L" in w.words and reader.value(lineno, w.words["L"]) != 1:
         reader.fail(lineno, w.words["L"].col, "a drilling cycle's repeats (L) are not expanded by pmcam")
-    delta = 0.010 if (reader.units or st.units) == "in" else 0.254
+    delta = reader.from_mm(0.254)                  # (LinuxCNC's 0.010 inch)
     retract = d["r"] if st.retract == "99" else max(d["initial"], d["r"])
     cycle = Drill(d["r"], d["z"], retract, d.get("q") if st.motion in ("83", "73") else None,
                   full_retract=st.motion != "73", chip_break=delta, rapid_gap=delta)
@@ -123,6 +127,7 @@ def drill(reader, lineno, col, w: LineWords):
     y = w.target[1] if 1 in w.given else m.position[1]
     for point, rapid in cycle.moves(x, y, m.position[2]):
         m.line_to(lineno, list(point), rapid)
+
 
 def plane_68_2(reader, lineno, w: LineWords):
     """Fanuc G68.2 X Y Z I J K: the tilted plane (origin, ZXZ Euler angles)."""

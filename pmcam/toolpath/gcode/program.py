@@ -37,13 +37,17 @@ _HELD = re.compile(r"^\s*(?:N\d+\s*)?(?:O\s*(?:<[^>]*>|\d+)\s*(?:SUB|IF|WHILE|DO
                    r"|M0*9[89]\b)|^\s*(?:\d+\s+)?(?:LBL|CALL\s+LBL)\b", re.IGNORECASE)
 
 
+_COMMENT = re.compile(r"\([^)]*\)|;.*$")
+_PROGRAM_NUMBER = re.compile(r"^\s*[O:]\s*(\d+)\s*$", re.IGNORECASE)
+
+
 def _local(name: str) -> bool:
     """An RS274/NGC named parameter local to its call (``#<name>``, not ``#<_name>``)."""
     return name.startswith("#<") and not name.startswith("#<_")
 
 
 def _comment_free(text: str) -> str:
-    return re.sub(r"\([^)]*\)|;.*$", "", text)
+    return _COMMENT.sub("", text)
 
 
 class Program:
@@ -85,7 +89,7 @@ class _Run:
             m = _O_WORD.match(text)
             if m and (m.group("kw") or "").upper() == "SUB":
                 out["o" + m.group("label").lower()] = i
-            elif re.match(r"^\s*[O:]\s*(\d+)\s*$", text, re.IGNORECASE) and not (m and m.group("kw")):
+            elif _PROGRAM_NUMBER.match(text) and not (m and m.group("kw")):
                 out["O" + str(int(re.findall(r"\d+", text)[0]))] = i
             elif (lbl := _LBL.match(text)) and lbl.group("label") != "0":
                 out["LBL" + lbl.group("label").upper()] = i
@@ -125,7 +129,7 @@ class _Run:
             if m.group("label") == "0":
                 return self.back(i, "heidenhain")
             return i + 1
-        if re.match(r"^\s*[O:]\s*\d+\s*$", text, re.IGNORECASE):
+        if _PROGRAM_NUMBER.match(text):
             return i + 1 if not self.calls else None
         return None
 

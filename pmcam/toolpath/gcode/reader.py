@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 from pmcam.errors import ToolpathError
-from pmcam.machine.model import Machine
+from pmcam.machine.model import LENGTH_UNITS_M, Machine
 from pmcam.toolpath.gcode import heidenhain, moves, sinumerik
 from pmcam.toolpath.gcode.dialects import detect_dialect
 from pmcam.toolpath.gcode.expressions import Variables
@@ -88,9 +88,16 @@ class _Reader:
         if self.only not in ("gcode", dialect):
             self.fail(lineno, col, f"{word} is a {dialect.capitalize()} word; the file is read as --format {self.only}")
 
+    @property
+    def file_unit(self) -> str:
+        """The unit of the file's numbers: --units, else what the file has said, else the machine's."""
+        return self.units or self.state.units or self.machine.length_unit
+
     def file_scale(self) -> float:
-        """File unit to machine unit, as far as the file has said."""
-        return unit_scale(self.units or self.state.units, self.machine)
+        return unit_scale(self.file_unit, self.machine)             # file unit to machine unit
+
+    def from_mm(self, mm: float) -> float:
+        return mm * 1e-3 / LENGTH_UNITS_M[self.file_unit]          # a control's fixed length, in the file's unit
 
     def value(self, lineno, tok: Token) -> float:
         """A word's number, or (Sinumerik ``X=R1*2``) its expression's value."""
@@ -188,7 +195,7 @@ class _Reader:
         if n < 1e-12:
             self.fail(lineno, col, "zero tool vector")
         axis = tuple(c / n for c in vector)
-        self.m.axis = tuple(float(c) for c in self.m.frame.rotation @ axis) if self.m.frame.tilted else axis
+        self.m.axis = tuple(float(c) for c in self.m.frame.rotation @ axis) if self.m.frame_tilted else axis
 
     def rotary_word(self, lineno, tok, w: LineWords):
         k = self.options.kinematics
@@ -388,6 +395,6 @@ def read_gcode(handle, source: str, machine: Machine, units: str | None, rows: R
     columns = rows.finish()
     return Toolpath(source, stacked(columns, "xyz", lambda v: v * scale), stacked(columns, "ijk"), None, None,
                     converted(columns["feed"], lambda f: f * scale), converted(columns["rapid"], lambda v: v != 0, bool),
-                    columns["lines"], reader.warnings(), units or reader.state.units or machine.length_unit,
+                    columns["lines"], reader.warnings(), reader.file_unit,
                     reader.dialect)
 

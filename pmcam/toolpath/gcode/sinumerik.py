@@ -29,6 +29,8 @@ _DEF = re.compile(r"^\s*(?:N\d+\s*)?DEF\s+(?P<type>REAL|INT|BOOL|CHAR|STRING\s*\
                   re.IGNORECASE)
 _CALL = re.compile(r"(?P<mcall>\bMCALL\s+)?\b(?P<name>CYCLE\d+|MSG)\s*\(", re.IGNORECASE)
 _SKIPPED_CYCLES = {"CYCLE832", "MSG"}
+_TRAORI_NUMBER = re.compile(r"\b(TRAORI|TRAFOOF)\s*\([^)]*\)", re.IGNORECASE)
+_MCALL = re.compile(r"\bMCALL\b", re.IGNORECASE)
 _WRAPPERS = re.compile(r"^\s*(?P<f>IC|AC|DC|ACP|ACN)\s*\((?P<v>.*)\)\s*$", re.IGNORECASE)
 
 
@@ -68,9 +70,9 @@ def pre_line(reader, lineno, text: str) -> str:
         else:
             reader.skip(lineno, f"DEF {kind.split('[')[0].strip()}")
         return ""
-    text = re.sub(r"\b(TRAORI|TRAFOOF)\s*\([^)]*\)", lambda m: m.group(1).ljust(len(m.group(0))), text,
-                  flags=re.IGNORECASE)                 # TRAORI(1): the first transformation, as TRAORI
-    while m := _CALL.search(text):
+    if "(" in text:                                   # (a cycle call or TRAORI(1) needs one)
+        text = _TRAORI_NUMBER.sub(lambda m: m.group(1).ljust(len(m.group(0))), text)   # TRAORI(1): as TRAORI
+    while "(" in text and (m := _CALL.search(text)):
         close = _closing(text, m.end() - 1)
         if close < 0:
             reader.fail(lineno, m.end(), f"{m.group('name')}( is not closed on its line")
@@ -78,7 +80,7 @@ def pre_line(reader, lineno, text: str) -> str:
         args = _split_args(text[m.end():close])
         text = text[:m.start()] + " " * (close + 1 - m.start()) + text[close + 1:]
         call(reader, lineno, m.start("name") + 1, name, args, m.start("mcall") + 1 if m.group("mcall") else None)
-    bare = re.search(r"\bMCALL\b", text, re.IGNORECASE)
+    bare = _MCALL.search(text) if "MCALL" in text.upper() else None
     if bare:
         reader.state.modal_cycle = None
         text = text[:bare.start()] + " " * 5 + text[bare.end():]
@@ -129,7 +131,7 @@ def drilling(reader, lineno, col, name, v) -> Drill:
         return Drill(r, bottom, rtp)
     fdep, fdpr, dam, vari = v[5], v[6], v[7] or 0.0, v[11] or 0
     first = fdep if fdep is not None else (rfp - abs(fdpr) if fdpr else None)
-    mm = 1.0 if (reader.units or reader.state.units) != "in" else 1 / 25.4
+    mm = reader.from_mm(1.0)
     return Drill(r, bottom, rtp, peck=None if first is None else r - first, full_retract=vari == 1,
                  chip_break=mm, rapid_gap=mm, degression=abs(dam))
 
@@ -187,9 +189,7 @@ def frame(reader, lineno, toks) -> None:
         f.set_tilt(rpy(*xyz))
     else:
         f.add_tilt(rpy(*xyz))
-    reader.m.set_frame(f)
-    if f.tilted:
-        reader.m.axis = f.normal()
+    reader.m.set_plane(f)
 
 
 def assigned_value(reader, lineno, tok) -> float:

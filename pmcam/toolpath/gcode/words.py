@@ -127,8 +127,8 @@ def _opens_expression(text: str, col: int) -> bool:
 
 
 def tokens(source: str, lineno: int, text: str) -> list[Token]:
-    """The words of one G-code line (comments cut, a leading block number dropped)."""
-    text = strip_comments(source, lineno, text)
+    """The words of one G-code line whose comments are blanked (:func:`strip_comments`), a
+    leading block number dropped."""
     pos = 0
     m = BLOCK_NUMBER.match(text)
     if m:
