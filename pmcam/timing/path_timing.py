@@ -71,10 +71,12 @@ def pieces_between(n: int, stops) -> list[tuple[int, int]]:
     return [(int(a), int(b) + 1) for a, b in zip(cut[:-1], cut[1:])]
 
 
-def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None) -> Samples:
+def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None, margin: float = 1.0) -> Samples:
     """Jerk-limited, time-synchronised move of seven actuators from rest at ``start`` (7,)
     to rest at ``target`` (7,), sampled at ``rate`` (a whole number of samples), within
-    the machine's limits (the velocity's ``velocity_max`` (7,) where given)."""
+    ``margin`` times the machine's limits (the velocity's ``velocity_max`` (7,) where given).
+    A plan's moves keep its margin: at the limits themselves, the samples' finite
+    differences pass them by rounding, and a controller's limiter would clip them."""
     from ruckig import InputParameter, Result, Ruckig, Trajectory
 
     act = machine.actuators
@@ -86,9 +88,9 @@ def ruckig_move(machine: Machine, start, target, rate: float, velocity_max=None)
     inp.target_position = list(map(float, target))
     inp.target_velocity = [0.0] * 7
     inp.target_acceleration = [0.0] * 7
-    inp.max_velocity = list(map(float, act.velocity_max if velocity_max is None else velocity_max))
-    inp.max_acceleration = list(map(float, act.acceleration_max))
-    inp.max_jerk = list(map(float, act.jerk_max))
+    inp.max_velocity = list(map(float, act.velocity_max * margin if velocity_max is None else velocity_max))
+    inp.max_acceleration = list(map(float, act.acceleration_max * margin))
+    inp.max_jerk = list(map(float, act.jerk_max * margin))
     trajectory = Trajectory(7)
 
     def calculate():
@@ -138,7 +140,7 @@ def _chord(machine: Machine, s, q, sigma, feed, rows, settings: TimingSettings) 
     vmax = act.velocity_max * settings.margin
     if np.isfinite(feed[1]) and length > 0:
         vmax = np.minimum(vmax, np.maximum(feed[1] * dq / length, 1e-12))
-    samples = ruckig_move(machine, q[0], q[1], settings.rate, vmax)
+    samples = ruckig_move(machine, q[0], q[1], settings.rate, vmax, settings.margin)
     optimum = line_optimum(dq, vmax, act.acceleration_max)
     major = int(np.argmax(dq))
     share = (samples.position[:, major] - q[0, major]) / (q[1, major] - q[0, major]) if dq[major] > 0 else 0.0

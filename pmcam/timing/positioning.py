@@ -168,7 +168,7 @@ def positioning(machine: Machine, start_q, start_pose, start_alpha, target_q, ta
     alpha): its samples, whether it was replaced by a path through feasible poses, and
     its velocity- and acceleration-limited duration (s). ``keep``: platform poses (k, 6)
     to (k,) bool, a further test every sample must pass (a retract plane)."""
-    move = ruckig_move(machine, start_q, target_q, settings.rate)
+    move = ruckig_move(machine, start_q, target_q, settings.rate, margin=settings.margin)
     step = max(1, int(round(settings.check_step * settings.rate)))
 
     def valid(samples):              # the executed move, by forward kinematics, not the plan
