@@ -11,7 +11,8 @@ import click
 
 from pmcam import __version__
 
-COMMANDS = {"batch": "pmcam_cli.batch", "check": "pmcam_cli.check", "convert": "pmcam_cli.convert", "inspect": "pmcam_cli.inspect",
+COMMANDS = {"batch": "pmcam_cli.batch", "check": "pmcam_cli.check", "convert": "pmcam_cli.convert",
+            "export": "pmcam_cli.export", "inspect": "pmcam_cli.inspect",
             "plan": "pmcam_cli.plan", "setup": "pmcam_cli.setup", "workspace": "pmcam_cli.workspace"}
 
 

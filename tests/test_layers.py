@@ -86,6 +86,7 @@ LAYERS = [
     ("pmcam.timing",),                                # cuts and moves in time
     ("pmcam.workspace",),                             # the paper's workspace analysis
     ("pmcam.log",),                                   # MCAP logs
+    ("pmcam.export",),                                # the forms controllers play
     ("pmcam.placement",),                             # what pmcam setup does
     ("pmcam.report",),                                # tables, JSON reports, pictures
     ("pmcam.jobs",),                                  # what one command runs

@@ -41,8 +41,8 @@ class PlanOptions:
         r, t = self.resolution, self.timing
         return {**self.inputs.record(), "objective": r.objective, "smoothness": r.smoothness,
                 "torsion_weight": r.torsion_weight, "dexterity_floor": r.dexterity_floor, "feed": t.feed,
-                "tolerance": t.tolerance, "rate": t.rate, "log_rate": self.logging.log_rate,
-                "reconfigure": r.reconfigure}
+                "tolerance": t.tolerance, "angle_tolerance": t.angle_tolerance, "blend_max_deg": t.blend_max_deg,
+                "rate": t.rate, "log_rate": self.logging.log_rate, "reconfigure": r.reconfigure}
 
 
 @dataclass
