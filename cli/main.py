@@ -39,6 +39,10 @@ class LazyGroup(click.Group):
             return super().invoke(ctx)
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
+        except BrokenPipeError:          # (output piped into `head`: the reader left, no error of ours)
+            import os
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            ctx.exit(1)
         except Exception as exc:  # noqa: BLE001 - no traceback reaches a user without --debug
             if ctx.obj and ctx.obj.get("debug"):
                 raise
