@@ -32,6 +32,7 @@ degrees in reports. Shapes: n samples, K knots, p torsion values, m alpha values
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -257,6 +258,8 @@ def resolve(machine: Machine, toolpath: Toolpath, settings: ResolutionSettings |
     pass over every sample the next 10 %, and the search of the rows that fail (where
     some do) the last 5 %."""
     settings = settings or ResolutionSettings()
+    if toolpath.five_axis and settings.torsion_margin_deg > 0:
+        machine = replace(machine, torsion_max=machine.torsion_max - math.radians(settings.torsion_margin_deg))
     path = PathPoses(machine, toolpath)
     space = StateSpace(machine, path, settings)
     n = len(toolpath)

@@ -58,6 +58,12 @@ class ResolutionSettings:
     # torsion -19.5 to -18 deg); a 1.25 deg grid puts a line inside any band of that
     # width, and each halving costs 4 times the grid evaluations and twice the knots.
     finest_step_deg: float = 1.25
+    # Five-axis paths choose the torsion within its limit less this margin. The plan sets
+    # it where the timed samples passed the torsion limit: between the rows the actuators'
+    # splines carry the platform a little off the resolved poses, and a torsion chosen at
+    # its limit came out up to 0.0006 deg beyond it on the raster sample. (Not always: it
+    # moves the grid's torsion lines at the limit inside, which costs other paths dexterity.)
+    torsion_margin_deg: float = 0.0
     # Where a passage is shown closed (the reachable set dies though every knot has a
     # feasible state), the cut may stop and change branch there (:mod:`pmcam.resolve.
     # reconfigure`); False refuses instead.
