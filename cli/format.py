@@ -9,7 +9,8 @@ def format_ranges(ranges: list[dict]) -> list[str]:
         value = "-" if r["value"] is None else f"{r['value']:.4g}"
         limit = "-" if r["limit"] is None else f"{r['limit']:.4g}"
         by = "-" if r["worst_by"] is None else f"{r['worst_by']:.3g}"
-        lines.append(f"  {rows:>13}  {lines_:>13}  {r['constraint']:<24} {value:>10} {limit:>8} {by:>10}")
+        name = r["constraint"] + (f" ({r['pair']})" if r.get("pair") else "")
+        lines.append(f"  {rows:>13}  {lines_:>13}  {name:<24} {value:>10} {limit:>8} {by:>10}")
     return lines
 
 

@@ -29,6 +29,9 @@ def _print_report(outcome, toolpath: str, objective: str) -> None:
             click.echo(line)
     if outcome.status == "planned":
         click.echo(f"minimum dexterity {report['min_dexterity']:.3f} at row {report['min_dexterity_row']}")
+        if report.get("clearance"):
+            from pmcam.log import clearance_text
+            click.echo(clearance_text(report["clearance"], m.length_unit))
         for line in format_timing(report["timing"], m.length_unit):
             click.echo(line)
         total = sum(report["log"]["messages"].values())

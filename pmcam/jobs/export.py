@@ -76,7 +76,8 @@ def _options(settings: dict, machine_path: Path, rate: float):
                           arc_centres=settings.get("arc_centres", "auto"))
     resolution = ResolutionSettings(objective=settings["objective"], smoothness=settings["smoothness"],
                                     torsion_weight=settings["torsion_weight"],
-                                    dexterity_floor=settings["dexterity_floor"], reconfigure=settings["reconfigure"])
+                                    dexterity_floor=settings["dexterity_floor"], reconfigure=settings["reconfigure"],
+                                    torsion_margin_deg=settings.get("torsion_margin_deg", 0.0))
     t = TimingSettings()
     timing = TimingSettings(feed=settings["feed"], tolerance=settings["tolerance"],
                             angle_tolerance=settings.get("angle_tolerance", t.angle_tolerance),

@@ -7,14 +7,14 @@ writes its JSON report (if asked for) and no log.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from pmcam.files import arrays as store
 from pmcam.errors import RefusedError
 from pmcam.jobs.inputs import InputOptions
 from pmcam.files.atomic import write_json
-from pmcam.log import LogSettings, write_plan_log
+from pmcam.log import LogSettings, clearance_entry, logged_plan, sample_violations, time_base, write_plan_log
 from pmcam.report.rows import plan_report, refusal_reason, timing_report, write_setpoints
 from pmcam.resolve import ResolutionSettings, resolve
 from pmcam.timing import TimingSettings, time_plan
@@ -81,7 +81,16 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
         hear(name, 0.0)
         return lambda fraction: hear(name, fraction)
     machine, toolpath = options.inputs.load(toolpath_path, stage("read"))
-    resolution = resolve(machine, toolpath, options.resolution, progress=stage("resolve"))
+    resolution, timing, logged = _resolve_and_time(machine, toolpath, options, options.resolution, stage)
+    violations = sample_violations(machine, logged) if logged is not None else []
+    margin = retry_margin(violations, toolpath)
+    if margin:
+        retry = _resolve_and_time(machine, toolpath, options, replace(options.resolution, torsion_margin_deg=margin),
+                                  stage)
+        if retry[2] is not None and not sample_violations(machine, retry[2]):
+            (resolution, timing, logged), violations = retry, []
+            timing.notices.insert(0, (0.0, f"resolved again with the torsion {margin:.3g} deg inside its limit: "
+                                           "between the rows the timed path had passed it"))
     report = plan_report(machine, toolpath, resolution)
     outcome = PlanOutcome("planned", report, machine=machine, toolpath=toolpath,
                           warnings=list(toolpath.warnings))
@@ -91,22 +100,24 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     if not resolution.ok:
         outcome.status, outcome.reason = "refused", refusal_reason(report)
         return _finish(outcome, options)
-    timed = stage("time")
-    try:
-        timing = time_plan(machine, toolpath, resolution, options.timing, progress=timed)
-    except RefusedError as exc:
-        outcome.status, outcome.reason = "refused", str(exc)
-        report["timing_refused"] = str(exc)
+    if isinstance(timing, str):
+        outcome.status, outcome.reason = "refused", timing
+        report["timing_refused"] = timing
         return _finish(outcome, options)
-    report["timing"] = timing_report(timing)
+    report["timing"], report["clearance"] = timing_report(timing), clearance_entry(logged, machine)
     outcome.warnings += list(timing.warnings)
     if options.setpoints:
         write_setpoints(options.setpoints, timing.samples)
+    if violations:
+        report["sample_violations"] = violations
+        outcome.status, outcome.reason = "refused", samples_refusal(violations, logged, machine.length_unit)
+        return _finish(outcome, options)
     stage("log")
     log_path = Path(options.log) if options.log else Path(Path(toolpath_path).stem + ".mcap")
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
-                            settings=options.record(), toolpath_file=toolpath_path,
-                            warnings=outcome.warnings, log=options.logging)
+                            settings={**options.record(), "torsion_margin_deg": resolution.settings.torsion_margin_deg},
+                            toolpath_file=toolpath_path,
+                            warnings=outcome.warnings, log=options.logging, plan=logged)
     report["log"] = {"path": str(log_path), "messages": counts}
     if options.plot:
         from pmcam.report.plots import plan_plot_from_log
@@ -117,6 +128,46 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
         with atomic_output(options.layout) as handle:
             handle.write(layout_text(machine))
     return _finish(outcome, options)
+
+
+def _resolve_and_time(machine, toolpath, options: PlanOptions, settings: ResolutionSettings, stage):
+    """Resolve and time once: the resolution, the timing (or the text of its refusal, or
+    None where the resolution failed) and the plan at its logged samples (or None)."""
+    resolution = resolve(machine, toolpath, settings, progress=stage("resolve"))
+    if not resolution.ok:
+        return resolution, None, None
+    try:
+        timing = time_plan(machine, toolpath, resolution, options.timing, progress=stage("time"))
+    except RefusedError as exc:
+        return resolution, str(exc), None
+    logged = logged_plan(machine, toolpath, resolution, timing.samples, time_base(options.logging.start_time),
+                         options.logging)
+    return resolution, timing, logged
+
+
+def retry_margin(violations: list[dict], toolpath) -> float:
+    """The torsion margin (deg) to resolve a five-axis path again with, where its timed
+    samples pass nothing but the torsion limit, and by less than 0.05 deg (the splines
+    between the rows, not the choice); else 0."""
+    if not violations or not toolpath.five_axis or any(v["constraint"] != "torsion" for v in violations):
+        return 0.0
+    over = max(abs(v["value"]) - v["limit"] for v in violations)
+    return round(max(0.01, 4 * over), 4) if over < 0.05 else 0.0
+
+
+def samples_refusal(violations: list[dict], logged, unit: str) -> str:
+    """One line: the constraints the timed samples pass, where and by how much."""
+    from pmcam.machine.constraints import CONSTRAINTS, CONSTRAINT_INDEX
+    parts = []
+    for v in violations:
+        kind = CONSTRAINTS[CONSTRAINT_INDEX[v["constraint"]]].unit
+        u = {"deg": " deg", "length": f" {unit}"}.get(kind, "")
+        t = (logged.stamps[v["sample"]] - logged.stamps[0]) / 1e9
+        where = f"row {v['row']}" if v["row"] is not None else "a positioning move"
+        name = v["constraint"] + (f" ({v['pair']})" if "pair" in v else "")
+        parts.append(f"{name} at {v['samples']} sample(s), worst {v['value']:.6g}{u} against "
+                     f"{v['limit']:.6g}{u} at t = {t:.3f} s ({where})")
+    return ("the timed path leaves the workspace between the rows it was resolved at: " + "; ".join(parts))
 
 
 def _finish(outcome: PlanOutcome, options: PlanOptions) -> PlanOutcome:

@@ -27,7 +27,9 @@ class LoggedPlan:
     tool_in_base (k, 4, 4); kappa_v, kappa_w, sigma_min_ja (k,); cutting (k,) bool;
     row (k,) 0-based row being cut (-1 where positioning), s (k,) its path parameter and
     feed (k,) its commanded feed (length units per minute); tcp_speed (k,) per minute.
-    ``path_in_base`` (p, 3): the toolpath points the scene shows.
+    ``path_in_base`` (p, 3): the toolpath points the scene shows; ``clearance`` and
+    ``clearance_pair`` (k,) the least clearance between the limbs' bodies and its pair
+    (None for a machine without bodies).
     """
     stamps: np.ndarray
     position: np.ndarray
@@ -46,6 +48,8 @@ class LoggedPlan:
     feed: np.ndarray
     tcp_speed: np.ndarray
     path_in_base: np.ndarray
+    clearance: np.ndarray | None = None       # (k,) least clearance between the bodies, length unit
+    clearance_pair: np.ndarray | None = None  # (k,) its pair (pmcam.machine.bodies.PAIR_NAMES)
 
 
 def stamp(ns: int) -> dict:
@@ -124,7 +128,8 @@ def metrics(plan: LoggedPlan, machine: Machine):
             "torsion_deg": finite(math.degrees(torsion(plan.poses[j, 3], plan.poses[j, 5]))),
             "feed": finite(plan.feed[j]) if cutting else 0.0, "tcp_speed": finite(plan.tcp_speed[j]),
             "cutting": cutting, "stroke_use": _shares(stroke[j]), "velocity_use": _shares(speed[j]),
-            "acceleration_use": _shares(accel[j])}
+            "acceleration_use": _shares(accel[j]),
+            **({"clearance": finite(plan.clearance[j])} if plan.clearance is not None else {})}
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -194,12 +194,20 @@ class Sizes:
     carriage: float
     rail: float
     plate: float
+    centre: float
+    spindle: tuple = ()          # (from, to, diameter) along the tool axis, where the machine has bodies
 
     @classmethod
     def of(cls, machine: Machine) -> "Sizes":
-        r = machine.geometry.r
+        """The bodies at their true size where the machine file gives them (diameters twice
+        its radii; a strut's housing and rod both its capsule), else sizes from r."""
+        r, b = machine.geometry.r, machine.bodies
+        if b is not None and min(b.link, b.strut, b.centre, b.rail) > 0:
+            return cls(joint=max(0.12 * r, 2.2 * max(b.link, b.strut)), link=2 * b.link, rod=2 * b.strut,
+                       housing=2 * b.strut, carriage=max(0.2 * r, 2.4 * b.rail), rail=2 * b.rail, plate=0.06 * r,
+                       centre=2 * b.centre, spindle=(b.spindle_from, b.spindle_to, 2 * b.spindle))
         return cls(joint=0.12 * r, link=0.06 * r, rod=0.07 * r, housing=0.14 * r, carriage=0.2 * r,
-                   rail=0.08 * r, plate=0.06 * r)
+                   rail=0.08 * r, plate=0.06 * r, centre=0.06 * r)
 
 
 def static_entities(machine: Machine, stamp: dict, scale: float, path_in_base) -> list[dict]:
@@ -214,11 +222,13 @@ def static_entities(machine: Machine, stamp: dict, scale: float, path_in_base) -
     plate = rod((0, 0, -s.plate - s.rail * 1.5), (0, 0, -s.rail * 1.5), 2.2 * g.R, _GREY, scale)
     plate["color"] = _rgba((*_GREY, 0.35))
     tool_length = max(0.5 * g.r, float(np.linalg.norm(machine.tool_in_platform[:3, 3])))
-    tool = rod((0, 0, 0), (0, 0, tool_length), 0.1 * g.r, (0.85, 0.85, 0.9), scale)
+    tool = [rod((0, 0, 0), (0, 0, tool_length), 0.1 * g.r, (0.85, 0.85, 0.9), scale)]
+    if s.spindle:
+        tool.append(rod((0, 0, s.spindle[0]), (0, 0, s.spindle[1]), s.spindle[2], (0.6, 0.6, 0.65, 0.9), scale))
     return [entity(stamp, "base", cylinders=[plate], spheres=[ball(base[i], s.joint, _GREY, scale) for i in SPU]),
             entity(stamp, "rails", cubes=rails),
             entity(stamp, "toolpath", lines=[line(path_in_base, (0.1, 0.8, 0.3, 0.6), 1.5, scale)]),
-            entity(stamp, "tool", frame="tool", locked=True, cylinders=[tool],
+            entity(stamp, "tool", frame="tool", locked=True, cylinders=tool,
                    spheres=[ball((0, 0, 0), 0.12 * g.r, _RED, scale)])]
 
 
@@ -247,7 +257,7 @@ def frame_entities(machine: Machine, stamp: dict, scale: float, mech: Mechanism,
         box((u6[0], (act.stroke_min[6] + act.stroke_max[6]) / 2, -s.rail / 2),
             (s.rail, act.stroke_max[6] - act.stroke_min[6] + s.carriage, s.rail / 2), _DARK, scale),
         box((u6[0], u6[1], -s.rail / 4), (s.carriage, s.carriage, s.rail / 2), colour, scale)],
-        cylinders=[rod(u6, up[5], s.link, colour, scale)],
+        cylinders=[rod(u6, up[5], s.centre, colour, scale)],
         spheres=[ball(u6, s.joint, _GREY, scale), ball(up[5], s.joint, _GREY, scale)]))
     out.append(entity(stamp, "platform", frame="platform", locked=True, cylinders=[
         rod((0, 0, -s.plate / 2), (0, 0, s.plate / 2), 2.1 * g.r, (*dexterity_colour(ratio)[:3], 0.8), scale)]))

@@ -22,7 +22,9 @@ METRICS = {
                    "angle, torsion, feed, and each actuator's stroke position and speed and acceleration "
                    "as shares of its limits (L1..L7)",
     "properties": {"timestamp": _TIME, "row": {"type": "integer", "minimum": 0}, "cutting": {"type": "boolean"},
-                   **{k: {"type": "number"} for k in _NUMBERS}, **{k: _PER_ACTUATOR for k in _USES}},
+                   **{k: {"type": "number"} for k in _NUMBERS}, **{k: _PER_ACTUATOR for k in _USES},
+                   "clearance": {"type": "number", "description": "least clearance between the limbs' bodies "
+                                 "(the machine's length unit, as the feed), for a machine with bodies"}},
     "required": ["timestamp", "row", "cutting", *_NUMBERS, *_USES], "additionalProperties": False}
 
 

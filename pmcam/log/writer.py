@@ -23,7 +23,9 @@ import numpy as np
 from pmcam import __version__
 from pmcam.files import arrays as store
 from pmcam.errors import InputError
+from pmcam.machine.bodies import PAIR_NAMES, clearances
 from pmcam.machine.dexterity import dexterity_indices
+from pmcam.machine.kinematics import platform_geometry
 from pmcam.machine.frames import poses_to_transforms
 from pmcam.files.atomic import atomic_output
 from pmcam.machine.kinematics import forward_kinematics
@@ -109,6 +111,10 @@ def logged_plan(machine: Machine, toolpath, resolution, samples: Samples, base: 
     if len(samples.t) > 1:
         d = np.linalg.norm(np.diff(tool_in_base[:, :3, 3], axis=0), axis=1) / np.maximum(np.diff(samples.t), 1e-12)
         tcp_speed[1:] = d * 60.0                         # length unit per minute, as the feed
+    clearance = pair = None
+    if machine.bodies is not None:
+        clearance, pair = (x[:, 0] for x in clearances(machine, platform_geometry(machine.geometry, poses),
+                                                          samples.position[:, 5:6], samples.position[:, 6:7]))
     shown = preview_rows(toolpath, log.path_points)
     path_in_base = ((machine.workpiece_in_base[:3, :3] @ toolpath.positions[shown].T).T
                     + machine.workpiece_in_base[:3, 3])
@@ -118,7 +124,30 @@ def logged_plan(machine: Machine, toolpath, resolution, samples: Samples, base: 
         platform_in_base=platform_in_base, tool_in_base=tool_in_base, kappa_v=dex.kappa_v[:, 0],
         kappa_w=dex.kappa_w[:, 0], sigma_min_ja=dex.sigma_min_ja[:, 0], cutting=cutting, row=row,
         s=np.where(cutting, resolution.s[np.maximum(row, 0)], 0.0), feed=feed, tcp_speed=tcp_speed,
-        path_in_base=path_in_base)
+        path_in_base=path_in_base, clearance=clearance, clearance_pair=pair)
+
+
+def clearance_entry(plan: LoggedPlan, machine: Machine) -> dict | None:
+    """The logged sample whose clearance is least: its value and limit (length unit), the
+    pair, the row (1-based, None while positioning) and the time (s); None without bodies."""
+    if plan.clearance is None or not np.isfinite(plan.clearance).any():
+        return None
+    j = int(np.nanargmin(plan.clearance))
+    return {"least": float(plan.clearance[j]), "limit": machine.bodies.clearance,
+            "pair": PAIR_NAMES[int(plan.clearance_pair[j])], "row": int(plan.row[j]) + 1 if plan.row[j] >= 0 else None,
+            "time": (plan.stamps[j] - plan.stamps[0]) / 1e9}
+
+
+def clearance_text(entry: dict, unit: str) -> str:
+    where = f"row {entry['row']}" if entry["row"] is not None else "a positioning move"
+    return (f"least clearance {entry['least']:.4g} {unit} (at least {entry['limit']:g}), between the "
+            f"{entry['pair']}, at {where}, t = {entry['time']:.3f} s")
+
+
+def least_clearance(plan: LoggedPlan, machine: Machine) -> list[tuple[float, str]]:
+    """A notice at the logged sample whose clearance is least (none without bodies)."""
+    entry = clearance_entry(plan, machine)
+    return [] if entry is None else [(entry["time"], clearance_text(entry, machine.length_unit))]
 
 
 def _feed(toolpath, machine, row):
@@ -140,19 +169,23 @@ def attach_file(writer, stamp: int, name: str, media_type: str, path) -> None:
 
 def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, command: str,
                    settings: dict, toolpath_file, warnings: list[str],
-                   log: LogSettings | None = None) -> dict:
-    """Write the MCAP log of a plan to ``path`` (atomically). Returns message counts."""
+                   log: LogSettings | None = None, plan: LoggedPlan | None = None) -> dict:
+    """Write the MCAP log of a plan to ``path`` (atomically). Returns message counts.
+    ``plan``: the plan at its logged samples where already made (:func:`logged_plan`
+    with the same settings)."""
     from mcap.writer import CompressionType, IndexType, Writer
 
     log = log or LogSettings()
     base = time_base(log.start_time)
     scale = LENGTH_UNITS_M[machine.length_unit]          # machine unit to metres
-    plan = logged_plan(machine, toolpath, resolution, timing.samples, base, log)
+    if plan is None:
+        plan = logged_plan(machine, toolpath, resolution, timing.samples, base, log)
     scene_step = max(1, int(round(log.log_rate / log.scene_rate)))
     worst = int(np.argmin(resolution.dex))
     summary = (f"plan: {toolpath.source} on machine {machine.name}: {len(toolpath)} poses, cycle time "
                f"{timing.cycle_time:.3f} s, minimum dexterity {float(resolution.dex[worst]):.4f} at row {worst + 1}")
-    timed = [(0.0, summary), *timing.notices, (timing.cycle_time, f"plan ends: back at rest after {timing.cycle_time:.3f} s")]
+    timed = [(0.0, summary), *timing.notices, *least_clearance(plan, machine),
+             (timing.cycle_time, f"plan ends: back at rest after {timing.cycle_time:.3f} s")]
     streams = (messages.notices(plan.stamps[0], warnings, sorted(timed, key=lambda n: n[0])), messages.joints(plan, scale),
                messages.frames(plan, machine, scale), messages.tcp(plan, scale), messages.metrics(plan, machine),
                messages.scene(plan, machine, scale, scene_step))

@@ -21,6 +21,9 @@ Constraints (spec "Workspace constraints"):
    Every feasible state has sigma_min(J_a) >= t > 0, so det(J_a) cannot change sign along
    a feasible motion: the feasible set falls into two working modes, and a machine that
    starts at rest only ever reaches the states of its rest's mode.
+7. ``clearance``: the least distance between two limb bodies that can meet, less their
+   radii (:mod:`pmcam.machine.bodies`), at least the machine's clearance; ``pair`` (n, m)
+   names the pair that gives it.
 
 Where a pose has no real solution the values that need one are NaN; the ``real_*``
 constraints still say by how much it misses.
@@ -34,6 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from pmcam.machine.bodies import PAIR_NAMES, clearances
 from pmcam.machine.dexterity import Dexterity, dexterity_indices
 from pmcam.machine.frames import torsion
 from pmcam.machine.kinematics import inverse_kinematics, jacobian_theta_diagonal, platform_geometry
@@ -60,6 +64,7 @@ def _build_list() -> tuple[Constraint, ...]:
     out.append(Constraint("tilt", "<=", "deg"))
     out.append(Constraint("torsion", "<=", "deg"))
     out.append(Constraint("working_mode", ">=", ""))
+    out.append(Constraint("clearance", ">=", "length"))
     return tuple(out)
 
 
@@ -69,9 +74,10 @@ _SIGN = np.array([1.0 if c.sense == "<=" else -1.0 for c in CONSTRAINTS])
 #: The constraints that depend on the centre-limb angle; every other one is alpha-free.
 ALPHA_DEPENDENT = tuple(CONSTRAINT_INDEX[k] for k in (
     "stroke_min_L6", "stroke_max_L6", "stroke_min_L7", "stroke_max_L7",
-    "passive_platform_limb6", "sigma_min_ja", "kappa_v", "kappa_w", "working_mode"))
+    "passive_platform_limb6", "sigma_min_ja", "kappa_v", "kappa_w", "working_mode", "clearance"))
 #: The working-mode constraint's index in CONSTRAINTS.
 WORKING_MODE = CONSTRAINT_INDEX["working_mode"]
+CLEARANCE = CONSTRAINT_INDEX["clearance"]
 ALPHA_FREE = tuple(k for k in range(len(CONSTRAINTS)) if k not in ALPHA_DEPENDENT)
 
 
@@ -100,6 +106,8 @@ def constraint_limits(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
         scales.append(_degrees(limit))
     limits.append(0.0)                  # working_mode: the normalised det(J_a), in [-1, 1]
     scales.append(1.0)
+    limits.append(machine.bodies.clearance if machine.bodies else 0.0)   # clearance, on the scale of r
+    scales.append(g.r)
     return np.array(limits), np.array(scales)
 
 
@@ -134,6 +142,7 @@ class ConstraintValues:
     scales: np.ndarray
     alphas: np.ndarray
     dexterity: Dexterity
+    pair: np.ndarray | None = None     # (n, m) the clearance's pair (pmcam.machine.bodies.PAIR_NAMES)
 
     @property
     def values(self) -> np.ndarray:
@@ -205,6 +214,8 @@ class ConstraintValues:
             if not np.isnan(values[k]):
                 out.append({"constraint": CONSTRAINTS[k].name, "value": float(values[k]),
                             "limit": float(self.limits[k])})
+                if k == CLEARANCE and self.pair is not None and self.pair[pose, angle] >= 0:
+                    out[-1]["pair"] = PAIR_NAMES[int(self.pair[pose, angle])]
         return out
 
 
@@ -281,12 +292,16 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
                                                   + np.sin(solution.alphas) * z_axis[:, 1, None])
     with np.errstate(invalid="ignore"):
         plat6 = np.degrees(np.arccos(np.clip(along / g.c, -1, 1)))
+    if machine.bodies is not None:
+        clear, pair = clearances(machine, platform, solution.L6, solution.L7)
+    else:
+        clear, pair = np.full(solution.L6.shape, np.inf), None
     dependent = np.stack([solution.L6, solution.L6, solution.L7, solution.L7, plat6,
                           dex.sigma_min_ja, dex.kappa_v, dex.kappa_w,
-                          machine_mode(machine) * dex.det_ja], axis=0)
+                          machine_mode(machine) * dex.det_ja, clear], axis=0)
     dependent[:, ~real] = np.nan
     limits, scales = constraint_limits(machine)
-    return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex)
+    return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex, pair)
 
 
 def _degrees(angle: float) -> float:

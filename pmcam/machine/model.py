@@ -88,6 +88,21 @@ class Singularity:
 
 
 @dataclass(frozen=True)
+class Bodies:
+    """The limbs as capsules (:mod:`pmcam.machine.bodies`), in the length unit: radii of the
+    PUS links, the SPU struts, the centre link, the PUS rails and the spindle; the
+    spindle's extent along the tool axis from the TCP; the clearance two bodies keep."""
+    link: float
+    strut: float
+    centre: float
+    rail: float
+    spindle: float
+    spindle_from: float
+    spindle_to: float
+    clearance: float
+
+
+@dataclass(frozen=True)
 class Machine:
     """A whole machine; parse it with :func:`read_machine` or :meth:`Machine.from_toml`, load it for
     use with :func:`pmcam.machine.rest.load_machine`."""
@@ -105,6 +120,7 @@ class Machine:
     workpiece_in_base: np.ndarray     # (4, 4)
     rest_pose: np.ndarray             # (6,) platform pose, length unit and rad
     rest_alpha: float                 # rad
+    bodies: Bodies | None = None      # None: limbs as lines (no clearance constraint)
     setup: SetupBounds | None = None
     source: str = "seed"
     settings: dict = field(default_factory=dict, repr=False)   # the merged TOML tree
@@ -280,6 +296,15 @@ def _frame(tree: dict, section: str, position_key: str, source: str) -> np.ndarr
         np.radians(vector(tree, f"{section}.zyz_deg", source, 3))]))
 
 
+def _bodies(tree: dict, source: str) -> Bodies:
+    keys = ("link_radius", "strut_radius", "centre_radius", "rail_radius", "spindle_radius")
+    radii = [number(tree, f"bodies.{k}", source, nonnegative=True) for k in keys]
+    spindle = [number(tree, f"bodies.spindle_{k}", source) for k in ("from", "to")]
+    if spindle[0] > spindle[1]:
+        raise MachineFileError(source, "bodies.spindle_from", "beyond bodies.spindle_to")
+    return Bodies(*radii, *spindle, number(tree, "bodies.clearance", source, nonnegative=True))
+
+
 def _build(tree: dict, source: str) -> Machine:
     name = tree["name"]
     if not isinstance(name, str) or not name:
@@ -313,7 +338,7 @@ def _build(tree: dict, source: str) -> Machine:
         feed_default=number(tree, "tool.feed_default", source, positive=True),
         retract=number(tree, "tool.retract", source, positive=True),
         workpiece_in_base=workpiece, rest_pose=rest,
-        rest_alpha=math.radians(number(tree, "rest.alpha_deg", source)), setup=setup,
+        rest_alpha=math.radians(number(tree, "rest.alpha_deg", source)), setup=setup, bodies=_bodies(tree, source),
         source=source, settings=tree)
 
 

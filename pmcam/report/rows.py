@@ -45,8 +45,8 @@ def row_entry(toolpath: Toolpath, report: RowReport) -> dict:
         "torsion_deg": _num(tool_torsion_deg(toolpath, report.row, report.tau), 4),
         "kappa_v": _num(report.kappa_v),
         "kappa_w": _num(report.kappa_w),
-        "violations": [{"constraint": v["constraint"], "value": _num(v["value"]),
-                        "limit": _num(v["limit"])} for v in report.violations],
+        "violations": [{"constraint": v["constraint"], "value": _num(v["value"]), "limit": _num(v["limit"]),
+                        **({"pair": v["pair"]} if "pair" in v else {})} for v in report.violations],
         "modes": list(report.modes),
     }
 
@@ -132,7 +132,8 @@ def row_ranges(entries: list[dict], include_feasible: bool = False) -> list[dict
                    {"constraint": DISCONNECTED if e["feasible"] else "?", "value": None, "limit": None})
         margin = (None if binding["value"] is None or binding["limit"] is None
                   else abs(binding["value"] - binding["limit"]))
-        if out and out[-1]["last_row"] == e["row"] - 1 and out[-1]["constraint"] == binding["constraint"]:
+        if (out and out[-1]["last_row"] == e["row"] - 1 and out[-1]["constraint"] == binding["constraint"]
+                and out[-1].get("pair") == binding.get("pair")):
             r = out[-1]
             r["last_row"], r["last_line"] = e["row"], e["line"]
             if margin is not None and (r["worst_by"] is None or margin > r["worst_by"]):
@@ -140,7 +141,8 @@ def row_ranges(entries: list[dict], include_feasible: bool = False) -> list[dict
         else:
             out.append({"first_row": e["row"], "last_row": e["row"], "first_line": e["line"],
                         "last_line": e["line"], "constraint": binding["constraint"],
-                        "value": binding["value"], "limit": binding["limit"], "worst_by": margin})
+                        "value": binding["value"], "limit": binding["limit"], "worst_by": margin,
+                        **({"pair": binding["pair"]} if "pair" in binding else {})})
     return out
 
 

@@ -72,7 +72,7 @@ def check_move(machine: Machine, samples: Samples, start_pose, end_pose, step: i
         n = int(np.argmax(failing))
         if result.worst[n, 0] < -FK_SLACK:
             v = result.violations(n, 0)
-            return False, int(idx[n]), v[0]["constraint"] if v else "?"
+            return False, int(idx[n]), (v[0]["constraint"] + (f" ({v[0]['pair']})" if "pair" in v[0] else "")) if v else "?"
         return False, int(idx[n]), "retract plane"
     if lost is not None:
         return False, lost[0], lost[1]

@@ -1,4 +1,5 @@
 import json
+import re
 
 import pytest
 from click.testing import CliRunner
@@ -324,6 +325,12 @@ def test_the_raster_samples_corners_are_blended_and_blend_max_deg_is_bounded_by_
     timing = json.loads(report.read_text())["timing"]
     assert (timing["blends"], timing["stops"]) == (12, 0)
     assert 0.5 * 0.001 < timing["max_tcp_deviation"] <= 0.001 and timing["max_axis_deviation_deg"] <= 0.1
+    # resolved at the 60 deg torsion limit, its timed samples passed it between the rows (by
+    # up to 0.0006 deg): resolved again with a margin, every logged sample is within it
+    from pmcam.log import iter_messages
+    torsions = [m["torsion_deg"] for _, m in iter_messages(tmp_path / "raster.mcap", "/metrics")]
+    assert max(abs(t) for t in torsions) <= 60.0
+    assert re.match(r"resolved again with the torsion 0\.0\d+ deg inside its limit", timing["notices"][0]["message"])
     bad = run("plan", SAMPLES / "raster_5axis.csv", "--blend-max-deg", "180")
     assert bad.exit_code == 2
     assert "Invalid value for '--blend-max-deg': 180.0 is not in the range 0<=x<=175." in " ".join(bad.output.split())

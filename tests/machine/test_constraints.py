@@ -97,7 +97,7 @@ def test_relaxing_a_threshold_never_shrinks_the_feasible_set(seed, key, looser):
 
 
 def test_every_constraint_has_a_unique_name():
-    assert len({c.name for c in CONSTRAINTS}) == len(CONSTRAINTS) == 38
+    assert len({c.name for c in CONSTRAINTS}) == len(CONSTRAINTS) == 39
 
 
 def test_a_pose_at_the_torsion_and_tilt_limits_holds_them(seed):

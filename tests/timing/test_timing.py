@@ -278,9 +278,13 @@ def test_ompl_searches_where_the_straight_configuration_edge_fails(seed):
     """At tilt 40 (azimuth 0, torsion -45) the centre limb is feasible on an arc of about
     214 deg. Between two angles near its ends the straight edge in configuration space
     turns alpha the short way, across the infeasible gap: RRT-Connect then searches, and
-    its path turns alpha the long way round, every state on it (MOTION_STEP_R apart) valid."""
+    its path turns alpha the long way round, every state on it (MOTION_STEP_R apart) valid.
+    (The limbs as lines: seed's bodies cut a 3 deg notch into the arc at alpha 135, where
+    the centre link meets the L3 strut; the arc here is the model's.)"""
+    import dataclasses
     from pmcam.machine.constraints import evaluate_constraints
     from pmcam.timing.ompl_moves import _Space, configuration, plan_configurations, poses_of
+    seed = dataclasses.replace(seed, bodies=None)
     pose = np.array([0.0, 0.0, 2.0, 0.0, np.radians(40.0), np.radians(-45.0)])
     alphas = np.radians(np.arange(-180.0, 180.0, 1.0))
     feasible = evaluate_constraints(seed, pose[None], alphas).feasible[0]
