@@ -2,7 +2,7 @@
 
 import click
 
-from .options import input_options, plan_options_from, resolution_options, timing_options
+from .options import obstacle_options, input_options, plan_options_from, resolution_options, timing_options
 
 
 @click.command("batch")
@@ -10,6 +10,7 @@ from .options import input_options, plan_options_from, resolution_options, timin
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Directory for the logs, the reports and summary.csv.")
 @input_options
+@obstacle_options
 @resolution_options
 @timing_options
 @click.option("--jobs", type=click.IntRange(min=1), default=None, help="Parallel plans (default: all cores).")

@@ -2,12 +2,13 @@
 
 import click
 
-from .options import input_options, inputs_from, resolution_from, resolution_options, toolpath_argument
+from .options import obstacle_options, input_options, inputs_from, resolution_from, resolution_options, toolpath_argument
 
 
 @click.command("check")
 @toolpath_argument
 @input_options
+@obstacle_options
 @resolution_options
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the report as JSON.")
 @click.option("--all-rows", is_flag=True, help="Report every row, not only infeasible ones.")

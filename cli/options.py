@@ -94,6 +94,16 @@ def format_options(f):
                         help="Tool axis of three-axis G-code, workpiece frame (default 0,0,1).")(f)
 
 
+def obstacle_options(f):
+    """The part and fixture meshes the machine's bodies keep clear of."""
+    f = click.option("--fixture", type=click.Path(dir_okay=False), default=None,
+                     help="The fixture's mesh (STL, workpiece frame, the toolpath's unit): no body but the "
+                          "cutting tool comes within the machine's clearance of it.")(f)
+    return click.option("--part", type=click.Path(dir_okay=False), default=None,
+                        help="The part's mesh (STL, workpiece frame, the toolpath's unit): no body but the "
+                             "cutting tool comes within the machine's clearance of it; moves go around it.")(f)
+
+
 def input_options(f):
     """The machine, the work offset, the toolpath's unit and format."""
     return machine_option(work_offset_option(units_option(format_options(f))))
@@ -156,7 +166,8 @@ def inputs_from(kw: dict):
     return InputOptions(machine=kw.pop("machine"), work_offset=kw.pop("work_offset"), units=kw.pop("units"),
                         retract=kw.pop("retract", None), fmt=kw.pop("fmt"),
                         tool_axis=None if axis is None else tuple(axis),
-                        source_kinematics=kw.pop("source_kinematics"), arc_centres=kw.pop("arc_centres"))
+                        source_kinematics=kw.pop("source_kinematics"), arc_centres=kw.pop("arc_centres"),
+                        part=kw.pop("part", None), fixture=kw.pop("fixture", None))
 
 
 def resolution_from(kw: dict):

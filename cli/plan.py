@@ -2,7 +2,7 @@
 
 import click
 
-from .options import input_options, plan_options_from, resolution_options, timing_options, toolpath_argument
+from .options import obstacle_options, input_options, plan_options_from, resolution_options, timing_options, toolpath_argument
 
 
 def _print_report(outcome, toolpath: str, objective: str) -> None:
@@ -41,6 +41,7 @@ def _print_report(outcome, toolpath: str, objective: str) -> None:
 @click.command("plan")
 @toolpath_argument
 @input_options
+@obstacle_options
 @resolution_options
 @timing_options
 @click.option("--json", "json_path", type=click.Path(dir_okay=False), help="Write the plan report as JSON.")

@@ -21,6 +21,8 @@ class InputOptions:
     tolerance: float = 1e-3                    # G-code arcs' chord error, machine unit
     source_kinematics: str | None = None       # the five-axis machine a G-code program was posted for
     arc_centres: str = "auto"                  # G-code arcs' I J K where the file does not say
+    part: str | None = None                    # the part's mesh (STL, workpiece frame, the toolpath's unit)
+    fixture: str | None = None                 # the fixture's mesh (likewise)
 
     def gcode(self):
         """The G-code reader's options (:class:`pmcam.toolpath.gcode.GcodeOptions`)."""
@@ -39,10 +41,21 @@ class InputOptions:
         if self.retract is not None:
             machine = machine.with_retract(self.retract)
         toolpath = read_toolpath(toolpath_path, machine, self.units, progress, self.fmt, gcode=self.gcode())
+        machine = self.with_meshes(machine)
         far = beyond_reach(machine, toolpath)
         if far is not None:
             raise far
         return machine, toolpath
+
+    def with_meshes(self, machine: Machine) -> Machine:
+        """The machine with the part and fixture meshes as obstacles, in its unit."""
+        if not (self.part or self.fixture):
+            return machine
+        from pmcam.machine.model import LENGTH_UNITS_M
+        from pmcam.machine.obstacles import read_stl
+        scale = LENGTH_UNITS_M[self.units or machine.length_unit] / LENGTH_UNITS_M[machine.length_unit]
+        return machine.with_obstacles([read_stl(path, name, scale) for name, path in
+                                       (("part", self.part), ("fixture", self.fixture)) if path])
 
     def record(self) -> dict:
         """The options as the log's settings record keeps them."""
@@ -51,4 +64,5 @@ class InputOptions:
                 "tool_axis": None if self.tool_axis is None else list(self.tool_axis),
                 # (the G-code reader's own options, where given: a log without them is as before)
                 **({"source_kinematics": self.source_kinematics} if self.source_kinematics else {}),
-                **({"arc_centres": self.arc_centres} if self.arc_centres != "auto" else {})}
+                **({"arc_centres": self.arc_centres} if self.arc_centres != "auto" else {}),
+                **({"part": self.part} if self.part else {}), **({"fixture": self.fixture} if self.fixture else {})}

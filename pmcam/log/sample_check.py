@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmcam.machine.bodies import PAIR_NAMES
 from pmcam.machine.constraints import CLEARANCE, CONSTRAINTS, evaluate_constraints
 
 #: Normalised margin a sample may pass a limit by (forward kinematics' own rounding).
@@ -33,5 +32,5 @@ def sample_violations(machine, plan) -> list[dict]:
                     "value": float(values.values[j, 0, k]), "limit": float(values.limits[k]),
                     "margin": float(norm[j, k])})
         if k == CLEARANCE and values.pair is not None and values.pair[j, 0] >= 0:
-            out[-1]["pair"] = PAIR_NAMES[int(values.pair[j, 0])]
+            out[-1]["pair"] = values.pair_names[int(values.pair[j, 0])]
     return sorted(out, key=lambda v: v["margin"])

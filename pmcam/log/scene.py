@@ -169,6 +169,18 @@ def ball(centre, diameter, colour, scale) -> dict:
             "size": _v((diameter,) * 3, scale), "color": _rgba(colour)}
 
 
+#: The most triangles of a part or fixture the scene draws (every n-th beyond).
+MESH_TRIANGLES = 200_000
+
+
+def mesh(obstacle, workpiece_in_base, scale) -> dict:
+    """A part's or fixture's triangles where they sit (base frame), an indexed list."""
+    faces = obstacle.faces[::max(1, -(-len(obstacle.faces) // MESH_TRIANGLES))]
+    vertices = obstacle.vertices @ workpiece_in_base[:3, :3].T + workpiece_in_base[:3, 3]
+    return {"pose": {"position": _v((0, 0, 0), scale), "orientation": _IDENTITY}, "points": _vs(vertices, scale),
+            "color": _rgba((0.75, 0.55, 0.3, 0.6)), "colors": [], "indices": faces.ravel().tolist()}
+
+
 def entity(stamp: dict, ident: str, frame: str = "base", locked: bool = False, **primitives) -> dict:
     out = {"timestamp": stamp, "frame_id": frame, "id": ident, "lifetime": {"sec": 0, "nsec": 0},
            "frame_locked": locked, "metadata": []}
@@ -225,7 +237,8 @@ def static_entities(machine: Machine, stamp: dict, scale: float, path_in_base) -
     tool = [rod((0, 0, 0), (0, 0, tool_length), 0.1 * g.r, (0.85, 0.85, 0.9), scale)]
     if s.spindle:
         tool.append(rod((0, 0, s.spindle[0]), (0, 0, s.spindle[1]), s.spindle[2], (0.6, 0.6, 0.65, 0.9), scale))
-    return [entity(stamp, "base", cylinders=[plate], spheres=[ball(base[i], s.joint, _GREY, scale) for i in SPU]),
+    meshes = [entity(stamp, o.name, triangles=[mesh(o, machine.workpiece_in_base, scale)]) for o in machine.obstacles]
+    return meshes + [entity(stamp, "base", cylinders=[plate], spheres=[ball(base[i], s.joint, _GREY, scale) for i in SPU]),
             entity(stamp, "rails", cubes=rails),
             entity(stamp, "toolpath", lines=[line(path_in_base, (0.1, 0.8, 0.3, 0.6), 1.5, scale)]),
             entity(stamp, "tool", frame="tool", locked=True, cylinders=tool,

@@ -23,7 +23,7 @@ import numpy as np
 from pmcam import __version__
 from pmcam.files import arrays as store
 from pmcam.errors import InputError
-from pmcam.machine.bodies import PAIR_NAMES, clearances
+from pmcam.machine.bodies import clearances, pair_names
 from pmcam.machine.dexterity import dexterity_indices
 from pmcam.machine.kinematics import platform_geometry
 from pmcam.machine.frames import poses_to_transforms
@@ -134,7 +134,7 @@ def clearance_entry(plan: LoggedPlan, machine: Machine) -> dict | None:
         return None
     j = int(np.nanargmin(plan.clearance))
     return {"least": float(plan.clearance[j]), "limit": machine.bodies.clearance,
-            "pair": PAIR_NAMES[int(plan.clearance_pair[j])], "row": int(plan.row[j]) + 1 if plan.row[j] >= 0 else None,
+            "pair": pair_names(machine)[int(plan.clearance_pair[j])], "row": int(plan.row[j]) + 1 if plan.row[j] >= 0 else None,
             "time": (plan.stamps[j] - plan.stamps[0]) / 1e9}
 
 

@@ -165,6 +165,35 @@ def clearances(machine, platform, L6, L7) -> tuple[np.ndarray, np.ndarray]:
     clean_c = np.where(ok[:, None, None], centre_start, 0.0)
     _clearances(clean_s, clean_e, radii[:9], FREE_PAIRS, clean_c, np.ascontiguousarray(platform.joints[:, 5]),
                 float(radii[CENTRE]), CENTRE_PAIRS, float(machine.geometry.c), free, free_pair, dep, dep_pair)
+    if machine.obstacles:
+        dep, dep_pair = _with_obstacles(machine, starts, ends, clean_c, platform.joints[:, 5], radii, dep, dep_pair)
     dep[~ok] = np.nan
     dep_pair[~ok] = -1
     return dep, dep_pair
+
+
+def pair_names(machine) -> tuple:
+    """Every pair's name for ``machine``: PAIR_NAMES, then each body with each obstacle
+    (index ``len(PAIR_NAMES) + body * len(obstacles) + k``)."""
+    return PAIR_NAMES + tuple(f"{body} / {o.name}" for body in BODY_NAMES for o in machine.obstacles)
+
+
+def _with_obstacles(machine, starts, ends, centre_start, centre_end, radii, dep, dep_pair):
+    """The least of the bodies' clearance and their clearance from the obstacles."""
+    from pmcam.machine.obstacles import obstacle_clearances
+    n, m = dep.shape
+    limit, count = machine.bodies.clearance, len(machine.obstacles)
+    fixed, fixed_which = obstacle_clearances(machine.obstacles, machine.workpiece_in_base, starts, ends,
+                                             radii[:9], limit)
+    centre_end = np.broadcast_to(centre_end[:, None, None, :], (n, m, 1, 3))
+    centre, centre_which = obstacle_clearances(machine.obstacles, machine.workpiece_in_base, centre_start[:, :, None, :],
+                                               centre_end, radii[CENTRE:], limit)
+    base = len(PAIR_NAMES)
+    out, pair = dep.copy(), dep_pair.copy()
+    for values, which in ((np.broadcast_to(fixed[:, None], (n, m)), np.broadcast_to(fixed_which[:, None], (n, m))),
+                          (centre, centre_which + CENTRE * count)):
+        better = values < out
+        out = np.where(better, values, out)
+        pair = np.where(better, base + which, pair)
+    return out, pair
+

@@ -37,7 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from pmcam.machine.bodies import PAIR_NAMES, clearances
+from pmcam.machine.bodies import PAIR_NAMES, clearances, pair_names
 from pmcam.machine.dexterity import Dexterity, dexterity_indices
 from pmcam.machine.frames import torsion
 from pmcam.machine.kinematics import inverse_kinematics, jacobian_theta_diagonal, platform_geometry
@@ -142,7 +142,8 @@ class ConstraintValues:
     scales: np.ndarray
     alphas: np.ndarray
     dexterity: Dexterity
-    pair: np.ndarray | None = None     # (n, m) the clearance's pair (pmcam.machine.bodies.PAIR_NAMES)
+    pair: np.ndarray | None = None     # (n, m) the clearance's pair (an index of pair_names)
+    pair_names: tuple = PAIR_NAMES
 
     @property
     def values(self) -> np.ndarray:
@@ -215,7 +216,7 @@ class ConstraintValues:
                 out.append({"constraint": CONSTRAINTS[k].name, "value": float(values[k]),
                             "limit": float(self.limits[k])})
                 if k == CLEARANCE and self.pair is not None and self.pair[pose, angle] >= 0:
-                    out[-1]["pair"] = PAIR_NAMES[int(self.pair[pose, angle])]
+                    out[-1]["pair"] = self.pair_names[int(self.pair[pose, angle])]
         return out
 
 
@@ -301,7 +302,7 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
                           machine_mode(machine) * dex.det_ja, clear], axis=0)
     dependent[:, ~real] = np.nan
     limits, scales = constraint_limits(machine)
-    return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex, pair)
+    return ConstraintValues(free, dependent, limits, scales, solution.alphas, dex, pair, pair_names(machine))
 
 
 def _degrees(angle: float) -> float:

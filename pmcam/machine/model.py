@@ -121,6 +121,7 @@ class Machine:
     rest_pose: np.ndarray             # (6,) platform pose, length unit and rad
     rest_alpha: float                 # rad
     bodies: Bodies | None = None      # None: limbs as lines (no clearance constraint)
+    obstacles: tuple = ()             # the part and fixture meshes (pmcam.machine.obstacles), workpiece frame
     setup: SetupBounds | None = None
     source: str = "seed"
     settings: dict = field(default_factory=dict, repr=False)   # the merged TOML tree
@@ -157,6 +158,11 @@ class Machine:
                                        zyz_deg=[float(v) for v in np.degrees(pose[3:])])
         workpiece = _frame(settings, "workpiece", "origin", self.name)
         return dataclasses.replace(self, workpiece_in_base=workpiece, settings=settings)
+
+    def with_obstacles(self, obstacles) -> "Machine":
+        """A copy with the part and fixture meshes ``obstacles`` (workpiece frame), which the
+        bodies keep their clearance from."""
+        return dataclasses.replace(self, obstacles=tuple(obstacles))
 
     def _settings_with(self, table: str, **values) -> dict:
         """The settings with ``values`` set in ``table``: a new dict and table, the other

@@ -133,3 +133,79 @@ def test_the_independent_distance_agrees_with_the_kernel():
     np.testing.assert_allclose(segment_distance(p, u, q, v), kernel, atol=1e-12)
     assert segment_distance(np.zeros((1, 3)), np.array([[1.0, 0, 0]]), np.array([[2.0, 1, 1]]),
                             np.array([[0.0, 0, 1]]))[0] == pytest.approx(math.sqrt(3.0))
+
+
+def box_stl(path, centre, half: float, binary: bool = False):
+    """A cube's mesh, ASCII or binary STL."""
+    import struct
+    v = np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-half, half)]) + centre
+    faces = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6],
+             [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    if binary:
+        data = b"\0" * 80 + struct.pack("<I", len(faces)) + b"".join(
+            struct.pack("<12fH", 0, 0, 0, *v[f].ravel(), 0) for f in faces)
+        path.write_bytes(data)
+    else:
+        path.write_text("solid cube\n" + "".join(
+            " facet normal 0 0 0\n  outer loop\n" + "".join("   vertex %.17g %.17g %.17g\n" % tuple(v[i]) for i in f)
+            + "  endloop\n endfacet\n" for f in faces) + "endsolid cube\n")
+    return path
+
+
+def test_a_positioning_move_goes_around_the_part(tmp_path):
+    """The swing's first 40 rows: the move from rest is straight in joint space. A cube
+    put where the spindle passes half way through that move makes the straight move cut
+    it: the plan goes around, and every logged sample keeps the spindle clear of the cube
+    (an independent distance: points along the spindle's axis against the cube)."""
+    from pmcam.jobs.inputs import InputOptions
+    from pmcam.log.writer import sample_poses
+    from pmcam.machine.bodies import body_segments
+    from pmcam.machine.kinematics import platform_geometry
+    from pmcam.timing import time_plan
+    rows = tmp_path / "swing.csv"
+    rows.write_text("\n".join((SAMPLES / "reconfigure_6axis.csv").read_text().splitlines()[:41]) + "\n")
+    slim = tmp_path / "slim.toml"
+    slim.write_text('name = "slim"\ninherits = "seed"\n[bodies]\nspindle_radius = 0.02\n')
+    machine, tp = InputOptions(machine=str(slim)).load(rows)
+    r = resolve(machine, tp, compare=False)
+    timing = time_plan(machine, tp, r)
+    assert timing.moves[0].kind == "positioning" and not timing.moves[0].replaced
+    half_way = int(round(timing.moves[0].duration * 500))
+    poses, _ = sample_poses(machine, timing.samples.take(np.array([half_way])), r)
+    starts, ends = body_segments(machine, platform_geometry(machine.geometry, poses))
+    centre = (starts[0, 8] + ends[0, 8]) / 2
+    part = box_stl(tmp_path / "cube.stl", centre, 0.04)
+    log, report = tmp_path / "around.mcap", tmp_path / "around.json"
+    result = CliRunner().invoke(cli, ["plan", str(rows), "-m", str(slim), "--part", str(part), "-o", str(log),
+                                      "--json", str(report), "--log-rate", "500"])
+    assert result.exit_code == 0, result.output
+    planned = json.loads(report.read_text())
+    first = planned["timing"]["moves"][0]
+    assert first["kind"] == "positioning" and first["replaced"]
+    assert planned["clearance"]["pair"] == "spindle / part" and planned["clearance"]["least"] >= 0.01
+    lo, hi = centre - 0.04, centre + 0.04
+    t = np.linspace(0.0, 1.0, 2001)[:, None]
+    least = math.inf
+    for bodies in logged_bodies(load_machine(str(slim)), log):
+        _, a, b, radius = bodies[8]
+        points = np.asarray(a) + t * (np.asarray(b) - np.asarray(a))
+        least = min(least, float(np.linalg.norm(points - np.clip(points, lo, hi), axis=1).min()) - radius)
+    assert least >= 0.01 - 1e-4                        # (the axis sampled 0.0004 apart)
+
+
+def test_stl_files_binary_and_ascii_read_alike_and_bad_ones_are_named(tmp_path):
+    from pmcam.errors import InputError
+    from pmcam.machine.obstacles import read_stl
+    a = read_stl(box_stl(tmp_path / "a.stl", np.array([1.0, 2.0, 3.0]), 0.5), "part", 2.0)
+    b = read_stl(box_stl(tmp_path / "b.stl", np.array([1.0, 2.0, 3.0]), 0.5, binary=True), "part", 2.0)
+    assert len(a.vertices) == 8 and len(a.faces) == 12
+    np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-6)          # (binary STL holds float32)
+    np.testing.assert_allclose(a.vertices.min(axis=0), [1.0, 3.0, 5.0])
+    bad = tmp_path / "bad.stl"
+    bad.write_text("solid x\n facet normal 0 0 0\n  outer loop\n   vertex 0 0 zero\n")
+    with pytest.raises(InputError, match=r"bad.stl:4:4: a vertex needs three numbers, got 'vertex 0 0 zero'"):
+        read_stl(bad, "part")
+    short = tmp_path / "short.stl"
+    short.write_bytes(b"\0" * 80 + (3).to_bytes(4, "little") + b"\0" * 10)
+    with pytest.raises(InputError, match=r"short.stl: a binary STL of 3 triangles is 234 bytes, this one 94"):
+        read_stl(short, "part")
