@@ -1,13 +1,15 @@
 """A stream as ROS 2 takes it: ``trajectory_msgs/msg/JointTrajectory`` messages and one
-``control_msgs/action/FollowJointTrajectory`` goal, CDR-encoded in an MCAP file (written
-with ``mcap-ros2-support``; no ROS install needed).
+``control_msgs/action/FollowJointTrajectory`` goal, CDR-encoded in an MCAP file (no ROS install
+needed; ``mcap-ros2-support`` reads it back).
 
 Topics: ``/joint_trajectory_controller/joint_trajectory`` carries the trajectory in pieces
 of at most :data:`PIECE` points (ros2_control's joint trajectory controller takes a new
 trajectory from its header stamp on, so the pieces play one after the other); each
 header stamp is the plan's start plus the piece's first point's time, and each point's
 ``time_from_start`` counts from that stamp. ``/joint_trajectory_controller/follow_joint_trajectory/goal``
-carries the whole trajectory as one goal. Positions in the machine unit (the unit of its
+carries the whole trajectory as one goal. The messages are encoded by :mod:`pmcam.export.cdr`,
+byte for byte as mcap-ros2-support's encoder writes them (tested) and twelve times faster
+(an hour at 1 ms in about a minute, not eleven). Positions in the machine unit (the unit of its
 limits), velocities per second, accelerations per second squared: the plan's own at each
 point (a controller's quintic interpolation between the points then follows the plan), or
 the stream's finite differences where the stream does not carry them.
@@ -17,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pmcam import __version__
+from pmcam.export.cdr import goal_message, trajectory_message
 from pmcam.export.stream import ServoStream
 from pmcam.files.atomic import atomic_output
 
@@ -65,10 +69,6 @@ GOAL_DEFINITION = _definition(
       "uint16 ALL=6\nstring joint_name\nuint16 component\nfloat64 position\nfloat64 velocity\nfloat64 acceleration")])
 
 
-def _duration(ns: int) -> dict:
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
-
-
 def derivatives(stream: ServoStream) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and acceleration (n, 7): the plan's, else backward differences of the
     positions (zero at the first sample, where the stream starts from rest)."""
@@ -82,36 +82,31 @@ def derivatives(stream: ServoStream) -> tuple[np.ndarray, np.ndarray]:
     return v, a
 
 
-def _trajectory(stream, v, a, first: int, last: int, stamp_ns: int) -> dict:
-    T_ns = stream.period_ns
-    points = [{"positions": stream.position[k].tolist(), "velocities": v[k].tolist(),
-               "accelerations": a[k].tolist(), "effort": [],
-               "time_from_start": _duration((k - first) * T_ns)} for k in range(first, last)]
-    return {"header": {"stamp": _duration(stamp_ns), "frame_id": ""},
-            "joint_names": list(stream.names), "points": points}
-
-
 def write_ros2(path, stream: ServoStream) -> dict:
-    """Write the MCAP file; returns message counts per topic."""
-    from mcap_ros2.writer import Writer
+    """Write the MCAP file (profile ``ros2``, schemas ``ros2msg``, messages CDR, encoded
+    by :mod:`pmcam.export.cdr`); returns message counts per topic."""
+    from mcap.writer import CompressionType, Writer
     v, a = derivatives(stream)
     n, T_ns = len(stream.position), stream.period_ns
+    times = np.arange(n, dtype=np.int64) * T_ns
     counts = {TRAJECTORY_TOPIC: 0, GOAL_TOPIC: 0}
     with atomic_output(path, "wb") as handle:
-        writer = Writer(handle)
-        trajectory = writer.register_msgdef("trajectory_msgs/msg/JointTrajectory", TRAJECTORY_DEFINITION)
-        goal = writer.register_msgdef("control_msgs/action/FollowJointTrajectory_Goal", GOAL_DEFINITION)
-        start = stream.start_ns
-        whole = _trajectory(stream, v, a, 0, n, start)
-        writer.write_message(GOAL_TOPIC, goal, {
-            "trajectory": whole, "multi_dof_trajectory": {"header": whole["header"], "joint_names": [], "points": []},
-            "path_tolerance": [], "component_path_tolerance": [], "goal_tolerance": [],
-            "component_goal_tolerance": [], "goal_time_tolerance": _duration(0)}, log_time=start, publish_time=start)
+        writer = Writer(handle, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        writer.start(profile="ros2", library=f"pmcam {__version__}")
+        channels = {}
+        for topic, (name, definition) in ((GOAL_TOPIC, ("control_msgs/action/FollowJointTrajectory_Goal", GOAL_DEFINITION)),
+                                          (TRAJECTORY_TOPIC, ("trajectory_msgs/msg/JointTrajectory", TRAJECTORY_DEFINITION))):
+            schema = writer.register_schema(name=name, encoding="ros2msg", data=definition.encode())
+            channels[topic] = writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+        start, names, x = stream.start_ns, list(stream.names), stream.position
+        writer.add_message(channels[GOAL_TOPIC], log_time=start, publish_time=start, sequence=0,
+                           data=goal_message(start, names, x, v, a, times))
         counts[GOAL_TOPIC] += 1
         for first in range(0, n, PIECE):
-            stamp = start + first * T_ns
-            writer.write_message(TRAJECTORY_TOPIC, trajectory, _trajectory(stream, v, a, first, min(first + PIECE, n), stamp),
-                                 log_time=stamp, publish_time=stamp, sequence=first // PIECE)
+            last, stamp = min(first + PIECE, n), start + first * T_ns
+            writer.add_message(channels[TRAJECTORY_TOPIC], log_time=stamp, publish_time=stamp, sequence=first // PIECE,
+                               data=trajectory_message(stamp, names, x[first:last], v[first:last], a[first:last],
+                                                       times[first:last] - times[first]))
             counts[TRAJECTORY_TOPIC] += 1
         writer.add_metadata("pmcam", {"unit": stream.unit, "period_ns": str(T_ns), "samples": str(n)})
         writer.finish()
