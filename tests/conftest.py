@@ -1,6 +1,8 @@
 """Shared fixtures and helpers: the bundled samples, the seed machine, seeded random
 poses in its working region and a zig-zag toolpath."""
 
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -70,3 +72,45 @@ def output_modes(machine, resolution, timing) -> np.ndarray:
     from pmcam.log.writer import sample_poses
     poses, alphas = sample_poses(machine, timing.samples, resolution)
     return np.sign(dexterity_indices(machine.geometry, poses, alphas[:, None]).det_ja[:, 0])
+
+
+# --- LinuxCNC's halrun, the exports' controller ---------------------------------------
+HALRUN = shutil.which("halrun")
+if HALRUN is None and os.environ.get("CI"):
+    raise RuntimeError("halrun (Debian's linuxcnc-uspace) is not installed: .ci/run installs it")
+needs_halrun = pytest.mark.skipif(HALRUN is None, reason="halrun (linuxcnc-uspace) is not installed")
+
+
+def play(directory: Path, name: str) -> np.ndarray:
+    """Run NAME-sim.hal in halrun, one at a time on the machine (HAL's shared memory is
+    one per machine: a lock file serialises the test workers); the sampled (n, 21):
+    limit3's output minus the stream (times DIFFERENCE_GAIN), ddt of the output, ddt of
+    that, per joint. As root, halrun's rtapi_app needs an unprivileged ``RTAPI_UID`` and a
+    ``RTAPI_FIFO_PATH`` it can bind (the path of its socket, not a directory)."""
+    import fcntl
+    import subprocess
+    import tempfile
+    sockets = Path(tempfile.mkdtemp(prefix="pmcam-rtapi-"))
+    sockets.chmod(0o1777)
+    env = {**os.environ, "RTAPI_FIFO_PATH": str(sockets / "rtapi.sock")}
+    if os.geteuid() == 0:
+        import pwd
+        env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
+    with open(Path(tempfile.gettempdir()) / "pmcam-halrun.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        run = subprocess.run([HALRUN, "-f", f"{name}-sim.hal"], cwd=directory, env=env, capture_output=True,
+                             text=True, timeout=300)
+    shutil.rmtree(sockets, ignore_errors=True)
+    sampled = directory / f"{name}-sampled.txt"
+    assert run.returncode == 0 and sampled.exists(), run.stdout + run.stderr
+    return np.loadtxt(sampled, ndmin=2)
+
+
+def assert_played_unlimited(sampled: np.ndarray, machine, count: int):
+    """limit3 passed every sample through to the last bit, and the controller's ddt of its
+    output stays within each joint's velocity and acceleration limits."""
+    assert sampled.shape == (count, 21)
+    assert np.all(sampled[:, :7] == 0.0)
+    v, a = np.abs(sampled[1:, 7:14]), np.abs(sampled[2:, 14:])   # (ddt starts from 0: its first samples)
+    assert np.all(v <= machine.actuators.velocity_max * (1 + 1e-6))
+    assert np.all(a <= machine.actuators.acceleration_max * (1 + 1e-6))

@@ -283,7 +283,7 @@ def evaluate_constraints(machine: Machine, poses, alphas) -> ConstraintValues:
     solution = inverse_kinematics(g, poses, alphas)
     platform = solution.platform
     real = platform.real
-    dex = dexterity_indices(g, poses, solution.alphas)
+    dex = dexterity_indices(g, poses, solution.alphas, platform=platform)
     free = alpha_free_values(machine, poses, platform)
     z_axis = platform.rotation[:, :, 2]
     z6 = platform.joints[:, 5, 2]

@@ -328,16 +328,17 @@ def _smallest_secular_roots(c2, lam):
     return out
 
 
-def _indices_block(geometry: Geometry, poses, alphas) -> tuple[np.ndarray, ...]:
+def _indices_block(geometry: Geometry, poses, alphas, platform=None) -> tuple[np.ndarray, ...]:
     """Indices of one block of poses (det5, smin_t, smin_a, kappa_v, kappa_w, real,
-    det_ja); the structured path runs on reachable poses only."""
-    platform = platform_geometry(geometry, poses)
+    det_ja); the structured path runs on reachable poses only. ``platform``: the poses'
+    :func:`platform_geometry` where already made."""
+    platform = platform_geometry(geometry, poses) if platform is None else platform
     n, m = alphas.shape
     det5, smin_t, real = _alpha_free(platform, m)
     out = [np.zeros((n, m)) for _ in range(4)]           # smin_a, kappa_v, kappa_w, det_ja
     if not real.all():
         if real.any():
-            sub = _indices_block(geometry, poses[real], alphas[real])
+            sub = _indices_block(geometry, poses[real], alphas[real], platform.take(real))
             for o, values in zip(out, (sub[2], sub[3], sub[4], sub[6])):
                 o[real] = values
         return det5, smin_t, out[0], out[1], out[2], real, out[3]
@@ -357,11 +358,12 @@ def _indices_block(geometry: Geometry, poses, alphas) -> tuple[np.ndarray, ...]:
 
 
 def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
-                      threads: int | None = None) -> Dexterity:
+                      threads: int | None = None, platform=None) -> Dexterity:
     """Table 1 indices of ``poses`` (n, 6) at ``alphas`` ((m,) or (n, m), rad), fast.
 
     Work is split into blocks of ``block`` poses (cache-sized temporaries) spread over
     ``threads`` threads (default: all cores); numpy releases the GIL in its kernels.
+    ``platform``: the poses' :func:`platform_geometry` where already made.
     """
     poses = np.asarray(poses, dtype=float)
     if poses.ndim != 2 or poses.shape[1] != 6:
@@ -378,7 +380,8 @@ def dexterity_indices(geometry: Geometry, poses, alphas, *, block: int = 512,
 
     def run(start):
         stop = min(start + per_block, n)
-        d5, st, sa, kv, kw, rl, dj = _indices_block(geometry, poses[start:stop], grid[start:stop])
+        d5, st, sa, kv, kw, rl, dj = _indices_block(geometry, poses[start:stop], grid[start:stop],
+                                                    None if platform is None else platform.take(slice(start, stop)))
         det5[start:stop], smin_t[start:stop], real[start:stop] = d5[:, 0], st[:, 0], rl
         out["sigma_min_ja"][start:stop] = sa
         out["kappa_v"][start:stop] = kv

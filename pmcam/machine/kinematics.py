@@ -14,6 +14,8 @@ Limb order on axes of length 6 is the spec's limb index 1..6: PUS limbs 1, 2, 4 
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +76,10 @@ class PlatformGeometry:
 
     def __len__(self) -> int:
         return self.rotation.shape[0]
+
+    def take(self, index) -> "PlatformGeometry":
+        """The poses at ``index`` (a slice or an index array) of every field."""
+        return PlatformGeometry(*(getattr(self, f.name)[index] for f in dataclasses.fields(self)))
 
 
 def platform_geometry(geometry: Geometry, poses) -> PlatformGeometry:

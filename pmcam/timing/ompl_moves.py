@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from pmcam.machine.constraints import evaluate_constraints
+from pmcam.machine.state_check import StateChecker
 from pmcam.machine.frames import torsion, wrap_angle
 from pmcam.machine.model import Machine
 
@@ -111,6 +111,7 @@ class _Space:
         ob, og, _ = _ompl()
         self.ob, self.checks = ob, 0
         self.machine, self.keep = machine, keep
+        self.checker = StateChecker(machine)
         self.step = MOTION_STEP_R * machine.geometry.r
         space = ob.CompoundStateSpace()
         position = ob.RealVectorStateSpace(3)
@@ -160,8 +161,10 @@ class _Space:
                          state[3].value])
 
     def valid(self, configs: np.ndarray) -> np.ndarray:
+        """Every constraint holds at each configuration (k, 7): the compiled check, a state
+        at a time with early exit (:mod:`pmcam.machine.state_check`)."""
         poses, alphas = poses_of(configs)
-        ok = evaluate_constraints(self.machine, poses, alphas[:, None]).worst[:, 0] >= 0
+        ok = self.checker.valid(poses, alphas)
         return ok & self.keep(poses) if self.keep is not None else ok
 
     def dense(self, a: np.ndarray, b: np.ndarray, step: float | None = None) -> np.ndarray:

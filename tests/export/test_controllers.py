@@ -2,56 +2,25 @@
 sampler at the servo period), ROS 2's message types read back by an independent reader
 (rosbags, with its own ROS 2 Humble type definitions), and the plain CSV against the log.
 
-The halrun tests run in this one module, one after the other (HAL's shared memory is one
-per machine). As root, halrun's rtapi_app needs an unprivileged ``RTAPI_UID`` and a
-writable ``RTAPI_FIFO_PATH`` (the path of its socket, not a directory)."""
+(The plan with a reconfiguration is played in tests/timing/test_reconfigure.py, beside the
+plan it already makes; conftest's ``play`` runs one halrun at a time, under a lock.)"""
 
 import csv
-import os
-import shutil
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from conftest import SAMPLES
+from conftest import SAMPLES, assert_played_unlimited, needs_halrun, play
 from pmcam.errors import RefusedError
 from pmcam.export import ServoStream, limiter_passes, write_linuxcnc
 from pmcam.export.linuxcnc import DIFFERENCE_GAIN
 from pmcam.export.ros2 import GOAL_TOPIC, TRAJECTORY_TOPIC
-from pmcam.jobs.export import _check_reproduced, export_plan
+from pmcam.jobs.export import _check_reproduced
 from pmcam.log import iter_messages, read_log
 from pmcam.machine import ACTUATOR_NAMES, LENGTH_UNITS_M, load_machine
-from pmcam.resolve import resolve
-from pmcam.timing import Samples, time_plan
-from pmcam.toolpath import read_toolpath
+from pmcam.timing import Samples
 from pmcam_cli.main import cli
-
-HALRUN = shutil.which("halrun")
-if HALRUN is None and os.environ.get("CI"):
-    raise RuntimeError("halrun (Debian's linuxcnc-uspace) is not installed: .ci/run installs it")
-needs_halrun = pytest.mark.skipif(HALRUN is None, reason="halrun (linuxcnc-uspace) is not installed")
-
-
-def play(directory: Path, name: str) -> np.ndarray:
-    """Run NAME-sim.hal in halrun; the sampled (n, 21): limit3's output minus the stream
-    (times DIFFERENCE_GAIN), ddt of the output, ddt of that, per joint."""
-    import tempfile
-    sockets = Path(tempfile.mkdtemp(prefix="pmcam-rtapi-"))      # rtapi_app binds it as RTAPI_UID
-    sockets.chmod(0o1777)
-    env = {**os.environ, "RTAPI_FIFO_PATH": str(sockets / "rtapi.sock")}
-    if os.geteuid() == 0:
-        import pwd
-        env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
-    run = subprocess.run([HALRUN, "-f", f"{name}-sim.hal"], cwd=directory, env=env, capture_output=True,
-                         text=True, timeout=300)
-    shutil.rmtree(sockets, ignore_errors=True)
-    sampled = directory / f"{name}-sampled.txt"
-    assert run.returncode == 0 and sampled.exists(), run.stdout + run.stderr
-    return np.loadtxt(sampled, ndmin=2)
-
 
 def logged_joints(log) -> tuple[np.ndarray, np.ndarray]:
     """The log's /joints: stamps (ns) and (k, 3, 7) position, velocity, acceleration in mm."""
@@ -151,29 +120,10 @@ def test_bad_periods_are_usage_errors(helix, period, problem):
     assert result.exit_code == 2 and problem in result.output
 
 
-def assert_played_unlimited(sampled: np.ndarray, machine, count: int):
-    assert sampled.shape == (count, 21)
-    assert np.all(sampled[:, :7] == 0.0)                  # limit3's output is the stream, to the last bit
-    v, a = np.abs(sampled[1:, 7:14]), np.abs(sampled[2:, 14:])   # (ddt starts from 0: its first samples)
-    assert np.all(v <= machine.actuators.velocity_max * (1 + 1e-6))
-    assert np.all(a <= machine.actuators.acceleration_max * (1 + 1e-6))
-
-
 @needs_halrun
 def test_linuxcnc_plays_the_five_axis_plan_unlimited(helix):
     _, out, _ = helix
     assert_played_unlimited(play(out, "helix"), load_machine("seed"), len(read_columns(out / "helix.csv")))
-
-
-@needs_halrun
-def test_linuxcnc_plays_a_plan_with_a_reconfiguration_unlimited(tmp_path):
-    machine = load_machine("seed")
-    tp = read_toolpath(SAMPLES / "reconfigure_6axis.csv", machine)
-    timing = time_plan(machine, tp, resolve(machine, tp, compare=False))
-    assert "reconfiguration" in [m.kind for m in timing.moves]
-    outcome = export_plan(machine, timing.samples, tmp_path, "swing", forms=("linuxcnc",))
-    assert [p.name for p in outcome.files] == ["swing.stream", "swing-load.stream", "swing.hal", "swing-sim.hal"]
-    assert_played_unlimited(play(tmp_path, "swing"), machine, outcome.samples)
 
 
 @needs_halrun

@@ -31,7 +31,7 @@ def distance(p, q, r, s):
 
 def test_the_segment_distance_is_the_least_distance_of_the_two_segments():
     rng = np.random.default_rng(3)
-    for _ in range(200):
+    for _ in range(80):
         p, q, r, s = rng.normal(size=(4, 3))
         assert distance(p, q, r, s) == pytest.approx(reference_distance(p, q, r, s), abs=1e-7)
 

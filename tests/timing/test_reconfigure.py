@@ -18,7 +18,7 @@ from pmcam.resolve import ResolutionSettings, resolve
 from pmcam.timing import TimingSettings, time_plan
 from pmcam.toolpath import read_toolpath
 
-from conftest import SAMPLES
+from conftest import SAMPLES, assert_played_unlimited, needs_halrun, play
 
 RETRACT = 0.03          # not the machine file's 0.05 (--retract overrides it)
 SWITCH_ROW = 43         # 0-based: row 44
@@ -113,3 +113,16 @@ def test_the_report_and_the_log_tell_of_the_reconfiguration(seed, switched, tmp_
     first = min(m.log_time for _, _, m in make_reader(open(path, "rb")).iter_messages(topics=["/joints"]))
     [(ns, message)] = [(ns, m) for ns, m in logs if m["message"] == text]
     assert message["level"] == 2 and ns - first == int(round(start * 1e9))
+
+
+@needs_halrun
+def test_linuxcnc_plays_the_swing_with_its_reconfiguration_unlimited(switched, seed, tmp_path):
+    """The exported swing (its reconfiguration and OMPL moves) through LinuxCNC's
+    streamer -> limit3 -> sampler at 1 ms: no joint limited, ddt within the limits."""
+    from pmcam.jobs.export import export_plan
+    _, _, timing, _, _ = switched
+    assert "reconfiguration" in [m.kind for m in timing.moves]
+    machine = seed.with_retract(RETRACT)
+    outcome = export_plan(machine, timing.samples, tmp_path, "swing", forms=("linuxcnc",))
+    assert [p.name for p in outcome.files] == ["swing.stream", "swing-load.stream", "swing.hal", "swing-sim.hal"]
+    assert_played_unlimited(play(tmp_path, "swing"), machine, outcome.samples)
