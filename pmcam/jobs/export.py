@@ -64,16 +64,22 @@ def _log_parts(log_path, workdir: Path) -> tuple[dict, Path, Path]:
         path = workdir / Path(a.name).name
         path.write_bytes(a.data)
         paths.append(path)
-    return meta, paths[0], paths[1]
+    meshes = {}
+    for a in attachments:
+        if a.media_type == "model/stl" and a.name in ("part.stl", "fixture.stl"):
+            meshes[a.name[:-4]] = workdir / f"mesh-{a.name}"
+            meshes[a.name[:-4]].write_bytes(a.data)
+    return meta, paths[0], paths[1], meshes
 
 
-def _options(settings: dict, machine_path: Path, rate: float):
+def _options(settings: dict, machine_path: Path, rate: float, meshes: dict):
     """InputOptions, ResolutionSettings and TimingSettings as the plan had them."""
     axis = settings.get("tool_axis")
     inputs = InputOptions(machine=str(machine_path), units=settings.get("units"), fmt=settings.get("format", "auto"),
                           tool_axis=None if axis is None else tuple(axis), tolerance=settings["tolerance"],
                           source_kinematics=settings.get("source_kinematics"),
-                          arc_centres=settings.get("arc_centres", "auto"))
+                          arc_centres=settings.get("arc_centres", "auto"),
+                          part=_mesh(meshes, "part"), fixture=_mesh(meshes, "fixture"))
     resolution = ResolutionSettings(objective=settings["objective"], smoothness=settings["smoothness"],
                                     torsion_weight=settings["torsion_weight"],
                                     dexterity_floor=settings["dexterity_floor"], reconfigure=settings["reconfigure"],
@@ -83,6 +89,10 @@ def _options(settings: dict, machine_path: Path, rate: float):
                             angle_tolerance=settings.get("angle_tolerance", t.angle_tolerance),
                             blend_max_deg=settings.get("blend_max_deg", t.blend_max_deg), rate=rate)
     return inputs, resolution, timing
+
+
+def _mesh(meshes: dict, name: str) -> str | None:
+    return str(meshes[name]) if name in meshes else None
 
 
 def _logged_positions(log_path, scale: float) -> tuple[np.ndarray, np.ndarray]:
@@ -115,12 +125,15 @@ def _check_reproduced(log_path, meta: dict, samples, scale: float) -> None:
 def replan(log_path, period: float, progress=None):
     """The machine and the timing of the logged plan, sampled at ``period`` (s)."""
     with tempfile.TemporaryDirectory(prefix="pmcam-export-") as tmp:
-        meta, toolpath_path, machine_path = _log_parts(log_path, Path(tmp))
+        meta, toolpath_path, machine_path, meshes = _log_parts(log_path, Path(tmp))
         try:
             settings = json.loads(meta["settings"])
-            inputs, resolution_settings, timing = _options(settings, machine_path, settings["rate"])
+            inputs, resolution_settings, timing = _options(settings, machine_path, settings["rate"], meshes)
         except (KeyError, TypeError, ValueError) as exc:
             raise LogFileError(log_path, f"the log's settings record is incomplete ({exc})") from None
+        for name in ("part", "fixture"):
+            if settings.get(name) and name not in meshes:
+                raise LogFileError(log_path, f"the plan kept clear of a {name} mesh that the log does not attach")
         machine, toolpath = inputs.load(toolpath_path)
         resolution = resolve(machine, toolpath, resolution_settings, progress=progress)
         if not resolution.ok:

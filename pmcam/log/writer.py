@@ -169,10 +169,11 @@ def attach_file(writer, stamp: int, name: str, media_type: str, path) -> None:
 
 def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, command: str,
                    settings: dict, toolpath_file, warnings: list[str],
-                   log: LogSettings | None = None, plan: LoggedPlan | None = None) -> dict:
+                   log: LogSettings | None = None, plan: LoggedPlan | None = None, meshes=None) -> dict:
     """Write the MCAP log of a plan to ``path`` (atomically). Returns message counts.
     ``plan``: the plan at its logged samples where already made (:func:`logged_plan`
-    with the same settings)."""
+    with the same settings); ``meshes``: {"part": path, "fixture": path} of the STL files
+    the plan kept clear of, attached as ``part.stl`` and ``fixture.stl``."""
     from mcap.writer import CompressionType, IndexType, Writer
 
     log = log or LogSettings()
@@ -211,5 +212,7 @@ def write_plan_log(path, machine: Machine, toolpath, resolution, timing, *, comm
         attach_file(writer, base, Path(toolpath.source).name, "text/plain", toolpath_file)
         writer.add_attachment(create_time=base, log_time=base, name=f"{machine.name}.toml",
                               media_type="application/toml", data=machine.to_toml().encode())
+        for name, mesh in sorted((meshes or {}).items()):
+            attach_file(writer, base, f"{name}.stl", "model/stl", mesh)
         writer.finish()
     return counts

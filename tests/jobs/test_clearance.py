@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
 from conftest import SAMPLES
-from pmcam.log import iter_messages
+from pmcam.log import iter_messages, read_log
 from pmcam.machine import evaluate_constraints, load_machine
 from pmcam.machine.constraints import ALPHA_DEPENDENT, CLEARANCE
 from pmcam.resolve import resolve
@@ -191,6 +191,11 @@ def test_a_positioning_move_goes_around_the_part(tmp_path):
         points = np.asarray(a) + t * (np.asarray(b) - np.asarray(a))
         least = min(least, float(np.linalg.norm(points - np.clip(points, lo, hi), axis=1).min()) - radius)
     assert least >= 0.01 - 1e-4                        # (the axis sampled 0.0004 apart)
+    # the log carries the mesh: the plan is made again from the log alone, cube and all
+    assert "part.stl" in read_log(log).attachments
+    part.unlink()
+    exported = CliRunner().invoke(cli, ["export", str(log), "-o", str(tmp_path / "out"), "--form", "csv"])
+    assert exported.exit_code == 0, exported.output
 
 
 def test_stl_files_binary_and_ascii_read_alike_and_bad_ones_are_named(tmp_path):
