@@ -47,15 +47,18 @@ class InputOptions:
             raise far
         return machine, toolpath
 
+    def meshes(self) -> dict:
+        """{"part": path, "fixture": path} of the meshes given."""
+        return {name: path for name, path in (("part", self.part), ("fixture", self.fixture)) if path}
+
     def with_meshes(self, machine: Machine) -> Machine:
         """The machine with the part and fixture meshes as obstacles, in its unit."""
-        if not (self.part or self.fixture):
+        if not self.meshes():
             return machine
         from pmcam.machine.model import LENGTH_UNITS_M
         from pmcam.machine.obstacles import read_stl
         scale = LENGTH_UNITS_M[self.units or machine.length_unit] / LENGTH_UNITS_M[machine.length_unit]
-        return machine.with_obstacles([read_stl(path, name, scale) for name, path in
-                                       (("part", self.part), ("fixture", self.fixture)) if path])
+        return machine.with_obstacles([read_stl(path, name, scale) for name, path in self.meshes().items()])
 
     def record(self) -> dict:
         """The options as the log's settings record keeps them."""

@@ -117,8 +117,7 @@ def run_plan(toolpath_path, options: PlanOptions, progress=None) -> PlanOutcome:
     counts = write_plan_log(log_path, machine, toolpath, resolution, timing, command=options.command,
                             settings={**options.record(), "torsion_margin_deg": resolution.settings.torsion_margin_deg},
                             toolpath_file=toolpath_path,
-                            warnings=outcome.warnings, log=options.logging, plan=logged,
-                            meshes={k: v for k, v in (("part", options.inputs.part), ("fixture", options.inputs.fixture)) if v})
+                            warnings=outcome.warnings, log=options.logging, plan=logged, meshes=options.inputs.meshes())
     report["log"] = {"path": str(log_path), "messages": counts}
     if options.plot:
         from pmcam.report.plots import plan_plot_from_log
