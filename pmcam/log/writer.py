@@ -103,7 +103,8 @@ def logged_plan(machine: Machine, toolpath, resolution, samples: Samples, base: 
     poses, alphas = sample_poses(machine, samples, resolution)
     platform_in_base = poses_to_transforms(poses)
     tool_in_base = platform_in_base @ machine.tool_in_platform
-    dex = dexterity_indices(machine.geometry, poses, alphas[:, None])
+    platform = platform_geometry(machine.geometry, poses)
+    dex = dexterity_indices(machine.geometry, poses, alphas[:, None], platform=platform)
     cutting = np.isfinite(samples.row)
     row = np.where(cutting, np.clip(np.round(np.nan_to_num(samples.row)), 0, len(toolpath) - 1), -1).astype(int)
     feed = np.array([_feed(toolpath, machine, r) if c else 0.0 for r, c in zip(row, cutting)])
@@ -113,8 +114,8 @@ def logged_plan(machine: Machine, toolpath, resolution, samples: Samples, base: 
         tcp_speed[1:] = d * 60.0                         # length unit per minute, as the feed
     clearance = pair = None
     if machine.bodies is not None:
-        clearance, pair = (x[:, 0] for x in clearances(machine, platform_geometry(machine.geometry, poses),
-                                                          samples.position[:, 5:6], samples.position[:, 6:7]))
+        clearance, pair = (x[:, 0] for x in clearances(machine, platform, samples.position[:, 5:6],
+                                                          samples.position[:, 6:7]))
     shown = preview_rows(toolpath, log.path_points)
     path_in_base = ((machine.workpiece_in_base[:3, :3] @ toolpath.positions[shown].T).T
                     + machine.workpiece_in_base[:3, 3])

@@ -82,20 +82,45 @@ def _segment_distance(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
+@njit(cache=True)
+def _least_of_pairs(starts, ends, radii, pairs):
+    """The least clearance (and its pair's number) of ``pairs`` of bodies whose segments
+    are ``starts``, ``ends`` (B, 3) and radii ``radii`` (B,)."""
+    best, which = np.inf, -1
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        d = _segment_distance(starts[a, 0], starts[a, 1], starts[a, 2], ends[a, 0], ends[a, 1], ends[a, 2],
+                              starts[b, 0], starts[b, 1], starts[b, 2], ends[b, 0], ends[b, 1], ends[b, 2]) \
+            - radii[a] - radii[b]
+        if d < best:
+            best, which = d, k
+    return best, which
+
+
+@njit(cache=True)
+def _least_to_centre(u, n6, starts, ends, radii, centre_radius, bodies, bound, best):
+    """The least clearance of the centre link from U6 ``u`` to N6 ``n6`` (3,) with
+    ``bodies``, below ``best`` (and which of them gives it, -1 where none is below it);
+    a body whose ``bound`` is at or above the least so far is skipped."""
+    which = -1
+    for k in range(bodies.shape[0]):
+        if bound[k] >= best:
+            continue
+        b = bodies[k]
+        d = _segment_distance(u[0], u[1], u[2], n6[0], n6[1], n6[2], starts[b, 0], starts[b, 1], starts[b, 2],
+                              ends[b, 0], ends[b, 1], ends[b, 2]) - centre_radius - radii[b]
+        if d < best:
+            best, which = d, k
+    return best, which
+
+
 @njit(cache=True, parallel=True)
 def _clearances(starts, ends, radii, pairs, centre_start, centre_end, centre_radius, centre_pairs, reach,
                 free_out, free_pair, dep_out, dep_pair):
     n, m = centre_start.shape[0], centre_start.shape[1]
     n_free = pairs.shape[0]
     for i in prange(n):
-        best, which = np.inf, -1
-        for k in range(n_free):
-            a, b = pairs[k, 0], pairs[k, 1]
-            d = _segment_distance(starts[i, a, 0], starts[i, a, 1], starts[i, a, 2], ends[i, a, 0], ends[i, a, 1],
-                                  ends[i, a, 2], starts[i, b, 0], starts[i, b, 1], starts[i, b, 2], ends[i, b, 0],
-                                  ends[i, b, 1], ends[i, b, 2]) - radii[a] - radii[b]
-            if d < best:
-                best, which = d, k
+        best, which = _least_of_pairs(starts[i], ends[i], radii, pairs)
         free_out[i], free_pair[i] = best, which
         # the centre link lies within `reach` of N6, whatever alpha: a bound per body
         bound = np.empty(centre_pairs.shape[0])
@@ -106,17 +131,8 @@ def _clearances(starts, ends, radii, pairs, centre_start, centre_end, centre_rad
                                          starts[i, b, 2], ends[i, b, 0], ends[i, b, 1], ends[i, b, 2]) \
                 - reach - centre_radius - radii[b]
         for j in range(m):
-            dbest, dwhich = best, -1
-            for k in range(centre_pairs.shape[0]):
-                if bound[k] >= dbest:
-                    continue
-                b = centre_pairs[k]
-                d = _segment_distance(centre_start[i, j, 0], centre_start[i, j, 1], centre_start[i, j, 2],
-                                      centre_end[i, 0], centre_end[i, 1], centre_end[i, 2], starts[i, b, 0],
-                                      starts[i, b, 1], starts[i, b, 2], ends[i, b, 0], ends[i, b, 1],
-                                      ends[i, b, 2]) - centre_radius - radii[b]
-                if d < dbest:
-                    dbest, dwhich = d, k
+            dbest, dwhich = _least_to_centre(centre_start[i, j], centre_end[i], starts[i], ends[i], radii,
+                                             centre_radius, centre_pairs, bound, best)
             dep_out[i, j] = dbest
             dep_pair[i, j] = which if dwhich < 0 else n_free + dwhich
 
@@ -130,14 +146,11 @@ def body_segments(machine, platform) -> tuple[np.ndarray, np.ndarray]:
     ends[:, :5] = joints[:, :5]
     starts[:, :5] = joints[:, :5] - links
     for k, limb in enumerate((0, 1, 3)):
-        beta = 2 * math.pi * limb / 5
-        base = np.array([g.R * math.cos(beta), g.R * math.sin(beta)])
-        starts[:, 5 + k, :2] = ends[:, 5 + k, :2] = base
+        starts[:, 5 + k, :2] = ends[:, 5 + k, :2] = g.base_points[limb, :2]
         starts[:, 5 + k, 2] = act.stroke_min[limb]
         ends[:, 5 + k, 2] = act.stroke_max[limb]
     tool = np.einsum("nij,j->ni", platform.rotation, machine.tool_in_platform[:3, 2])
-    tcp = platform.joints[:, 5] - np.einsum("nij,j->ni", platform.rotation, [0.0, 0.0, -g.b]) \
-        + np.einsum("nij,j->ni", platform.rotation, machine.tool_in_platform[:3, 3])
+    tcp = joints[:, 5] - platform.arms[:, 5] + np.einsum("nij,j->ni", platform.rotation, machine.tool_in_platform[:3, 3])
     starts[:, 8] = tcp + bodies.spindle_from * tool
     ends[:, 8] = tcp + bodies.spindle_to * tool
     return starts, ends
@@ -161,8 +174,7 @@ def clearances(machine, platform, L6, L7) -> tuple[np.ndarray, np.ndarray]:
     free, free_pair = np.empty(n), np.empty(n, dtype=np.int64)
     dep, dep_pair = np.empty((n, m)), np.empty((n, m), dtype=np.int64)
     ok = np.isfinite(starts).all(axis=(1, 2)) & np.isfinite(centre_start).all(axis=(1, 2))
-    clean_s, clean_e, clean_c = (np.where(ok[:, None, None], x, 0.0) for x in (starts, ends, centre_start[:, :, :]))
-    clean_c = np.where(ok[:, None, None], centre_start, 0.0)
+    clean_s, clean_e, clean_c = (np.where(ok[:, None, None], x, 0.0) for x in (starts, ends, centre_start))
     _clearances(clean_s, clean_e, radii[:9], FREE_PAIRS, clean_c, np.ascontiguousarray(platform.joints[:, 5]),
                 float(radii[CENTRE]), CENTRE_PAIRS, float(machine.geometry.c), free, free_pair, dep, dep_pair)
     if machine.obstacles:

@@ -159,7 +159,7 @@ def obstacle_clearances(obstacles, workpiece_in_base, starts, ends, radii, clear
             index = tuple(near.T)
             values[index] = _fcl_distances(obstacle, workpiece_in_base, starts[index], ends[index],
                                            radii[near[:, -1]])
-        body = np.nanargmin(np.where(np.isnan(values), np.inf, values), axis=-1)
+        body = np.argmin(np.where(np.isnan(values), np.inf, values), axis=-1)
         least = np.take_along_axis(values, body[..., None], axis=-1)[..., 0]
         better = least < best
         best = np.where(better, least, best)

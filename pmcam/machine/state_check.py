@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from pmcam.machine.bodies import CENTRE, FREE_PAIRS, _segment_distance, body_radii
+from pmcam.machine.bodies import CENTRE, CENTRE_PAIRS, FREE_PAIRS, _least_of_pairs, _least_to_centre, body_radii
 from pmcam.machine.constraints import constraint_limits, machine_mode, CONSTRAINT_INDEX
 from pmcam.machine.dexterity import SINGULAR_RATIO
 
@@ -38,7 +38,9 @@ class StateChecker:
         limits, _ = constraint_limits(machine)
         self.machine = machine
         self.fallback = bool(machine.obstacles)
-        self.params = np.array([g.a, g.c, 0.0, limits[CONSTRAINT_INDEX["passive_base_limb1"]],
+        # a, c, the passive-joint limit, the five Table 1 thresholds, tilt and torsion limits,
+        # the rest's working mode, the clearance (the order _one reads them in)
+        self.params = np.array([g.a, g.c, limits[CONSTRAINT_INDEX["passive_base_limb1"]],
                                 limits[CONSTRAINT_INDEX["det_jtheta5"]], limits[CONSTRAINT_INDEX["sigma_min_jtheta"]],
                                 limits[CONSTRAINT_INDEX["sigma_min_ja"]], limits[CONSTRAINT_INDEX["kappa_v"]],
                                 limits[CONSTRAINT_INDEX["kappa_w"]], limits[CONSTRAINT_INDEX["tilt"]],
@@ -189,20 +191,20 @@ def _dexterity_ok(links, arms, d, smin_a_min, kv_min, kw_min, mode):
 @njit(cache=True)
 def _one(pose, alpha, params, strokes, base, points, tool, radii, spindle, has_bodies, pairs):
     """Every constraint of one state, cheapest first, stopping at the first that fails."""
-    if not _orientation_ok(pose[3], pose[4], pose[5], params[9], params[10]):
+    if not _orientation_ok(pose[3], pose[4], pose[5], params[8], params[9]):
         return False
     R = _rotation(pose[3], pose[4], pose[5])
     real, arms, joints, links, L, rho = _inverse(pose, alpha, R, params[0], params[1], points, base)
-    if not real or not _joints_ok(links, L, R, rho, alpha, params[1], strokes, params[3]):
+    if not real or not _joints_ok(links, L, R, rho, alpha, params[1], strokes, params[2]):
         return False
     d = np.array([links[0, 2], links[1, 2], L[2], links[3, 2], L[4]])
-    if abs(d[0] * d[1] * d[2] * d[3] * d[4]) < params[4]:
+    if abs(d[0] * d[1] * d[2] * d[3] * d[4]) < params[3]:
         return False
-    if min(abs(d[0]), abs(d[1]), abs(d[2]), abs(d[3]), abs(d[4]), abs(rho)) < params[5]:
+    if min(abs(d[0]), abs(d[1]), abs(d[2]), abs(d[3]), abs(d[4]), abs(rho)) < params[4]:
         return False
-    if has_bodies and _least_clearance(joints, links, arms, R, tool, radii, spindle, strokes, base, pairs) < params[12]:
+    if has_bodies and _least_clearance(joints, links, arms, R, tool, radii, spindle, strokes, base, pairs) < params[11]:
         return False
-    return _dexterity_ok(links, arms, d, params[6], params[7], params[8], params[11])
+    return _dexterity_ok(links, arms, d, params[5], params[6], params[7], params[10])
 
 
 @njit(cache=True)
@@ -299,19 +301,10 @@ def _least_clearance(joints, links, arms, R, tool, radii, spindle, strokes, base
 
 @njit(cache=True)
 def _clearance_from(starts, ends, joints, links, radii, pairs):
-    best = np.inf
-    for k in range(pairs.shape[0]):
-        a, b = pairs[k, 0], pairs[k, 1]
-        d = _segment_distance(starts[a, 0], starts[a, 1], starts[a, 2], ends[a, 0], ends[a, 1], ends[a, 2],
-                              starts[b, 0], starts[b, 1], starts[b, 2], ends[b, 0], ends[b, 1], ends[b, 2]) \
-            - radii[a] - radii[b]
-        best = min(best, d)
-    cx, cy = joints[5, 0] - links[5, 0], joints[5, 1] - links[5, 1]      # U6 = (L6, L7, 0)
-    for b in range(9):
-        d = _segment_distance(cx, cy, 0.0, joints[5, 0], joints[5, 1], joints[5, 2], starts[b, 0], starts[b, 1],
-                              starts[b, 2], ends[b, 0], ends[b, 1], ends[b, 2]) - radii[CENTRE] - radii[b]
-        best = min(best, d)
-    return best
+    best = _least_of_pairs(starts, ends, radii, pairs)[0]
+    u6 = np.array([joints[5, 0] - links[5, 0], joints[5, 1] - links[5, 1], 0.0])      # U6 = (L6, L7, 0)
+    return _least_to_centre(u6, joints[5], starts, ends, radii, radii[CENTRE], CENTRE_PAIRS,
+                            np.full(CENTRE_PAIRS.shape[0], -np.inf), best)[0]
 
 
 @njit(cache=True, parallel=True)
